@@ -1,0 +1,1 @@
+//! Map evaluation against the ground truth.

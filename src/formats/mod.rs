@@ -1,0 +1,1 @@
+//! Importers and writers for drill files.
