@@ -252,11 +252,7 @@ impl Drill {
             return b;
         }
         let margin = self.config.lrs_max_range_m + 3.0 * self.config.gps_sigma_m;
-        let pts = self
-            .fixes
-            .iter()
-            .filter_map(|f| f.xy)
-            .chain(self.scans.iter().filter_map(|s| s.xy));
+        let pts = self.fixes.iter().filter_map(|f| f.xy).chain(self.scans.iter().filter_map(|s| s.xy));
         let truth_pts = self.truth.iter().flat_map(|t| {
             t.obstacles.iter().flat_map(|p| p.exterior.iter().copied()).chain(t.paths.iter().flatten().copied())
         });

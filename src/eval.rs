@@ -1,1 +1,112 @@
-//! Map evaluation against the ground truth.
+//! Scoring maps against the ground truth (the paper's Section V-A metrics).
+//!
+//! - Cell recognition rate (CRR): the share of cells inside the bounds whose class (obstacle
+//!   or movable) matches the truth at the cell centre.
+//! - Path recognition rate: the share of truth paths that the map does not obstruct. A path is
+//!   obstructed when, walking along it, one meets a run of obstacle cells longer than
+//!   `max_blocked_m` (2 m by default): shorter runs are the blur of a corner that a responder
+//!   walks around, a longer one is a wall where the street should be.
+//! - The trivial map that calls every cell an obstacle, whose CRR is the obstacle share of the
+//!   site, so that no figure hides behind a site that is mostly buildings.
+
+use crate::drill::Truth;
+use crate::engine::{CellClass, GridSpec};
+
+/// The true class of every cell (at its centre).
+pub fn truth_classes(grid: &GridSpec, truth: &Truth) -> Vec<CellClass> {
+    (0..grid.len())
+        .map(|i| {
+            let (cx, cy) = grid.coords(i);
+            let c = grid.world_from_cell(cx, cy);
+            if truth.is_obstacle(c[0], c[1]) { CellClass::Obstacle } else { CellClass::Movable }
+        })
+        .collect()
+}
+
+/// CRR of `map` against `truth` (same grid).
+pub fn crr(map: &[CellClass], truth: &[CellClass]) -> f64 {
+    let n = map.len().min(truth.len());
+    if n == 0 {
+        return 0.0;
+    }
+    map.iter().zip(truth).filter(|(a, b)| a == b).count() as f64 / n as f64
+}
+
+/// CRR of the map that calls every cell an obstacle.
+pub fn all_obstacle_crr(truth: &[CellClass]) -> f64 {
+    crr(&vec![CellClass::Obstacle; truth.len()], truth)
+}
+
+/// How a path counts as obstructed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathRule {
+    pub max_blocked_m: f64,
+    /// Sampling step along the path.
+    pub step_m: f64,
+}
+
+impl Default for PathRule {
+    fn default() -> Self {
+        PathRule { max_blocked_m: 2.0, step_m: 0.25 }
+    }
+}
+
+/// Whether the map obstructs one polyline path.
+pub fn path_obstructed(grid: &GridSpec, map: &[CellClass], path: &[[f64; 2]], rule: &PathRule) -> bool {
+    let mut run = 0.0;
+    for seg in path.windows(2) {
+        let (a, b) = (seg[0], seg[1]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let steps = (len / rule.step_m).ceil().max(1.0) as usize;
+        for s in 0..steps {
+            let f = s as f64 / steps as f64;
+            let p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+            let blocked = grid.index_at(p).is_some_and(|i| map[i] == CellClass::Obstacle);
+            if blocked {
+                run += len / steps as f64;
+                if run > rule.max_blocked_m {
+                    return true;
+                }
+            } else {
+                run = 0.0;
+            }
+        }
+    }
+    false
+}
+
+/// Path recognition rate: the share of truth paths not obstructed (1 when there are none).
+pub fn path_recognition(grid: &GridSpec, map: &[CellClass], truth: &Truth, rule: &PathRule) -> f64 {
+    if truth.paths.is_empty() {
+        return 1.0;
+    }
+    let ok = truth.paths.iter().filter(|p| !path_obstructed(grid, map, p, rule)).count();
+    ok as f64 / truth.paths.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drill::{Bounds, Polygon};
+
+    #[test]
+    fn crr_and_paths_on_a_block_across_a_street() {
+        let grid = GridSpec::covering(Bounds { min_x: 0.0, min_y: 0.0, max_x: 10.0, max_y: 10.0 }, 1.0).unwrap();
+        let block = Polygon { exterior: vec![[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]], holes: vec![] };
+        let truth = Truth { obstacles: vec![block], paths: vec![vec![[0.5, 7.0], [9.5, 7.0]]] };
+        let t = truth_classes(&grid, &truth);
+        // Rows 0..4 are obstacle: 40 of 100 cells.
+        assert_eq!(all_obstacle_crr(&t), 0.4);
+        assert_eq!(crr(&t, &t), 1.0);
+        let rule = PathRule::default();
+        assert_eq!(path_recognition(&grid, &t, &truth, &rule), 1.0);
+        // Two obstacle cells across the street (2 m) still let it through; three do not.
+        let mut m = t.clone();
+        m[grid.index(4, 7)] = CellClass::Obstacle;
+        m[grid.index(5, 7)] = CellClass::Obstacle;
+        assert_eq!(path_recognition(&grid, &m, &truth, &rule), 1.0);
+        m[grid.index(6, 7)] = CellClass::Obstacle;
+        assert_eq!(path_recognition(&grid, &m, &truth, &rule), 0.0);
+        assert_eq!(crr(&m, &t), 0.97);
+    }
+}

@@ -1,1 +1,463 @@
-//! The fusion engine.
+//! The fusion engine: Sections III-C to IV-D of the paper as an incremental, scrubbable state.
+//!
+//! Stages, in the order data flows: [`window`] (III-B/C: per-window logs P, C, L, with
+//! [`pdr`]'s indoor line approximation) → [`likelihood`] (IV-A) and [`comm`] (IV-B, Eq. 2)
+//! label cells → [`layers`] keep the labels and convolve them with the [`kernel`] of Eq. 1 →
+//! [`weights`] estimate W^k (Eq. 5, 6) → [`fusion`] (Eq. 3, 4) → [`surface`] (IV-D).
+//!
+//! [`Engine`] ingests windows one at a time. Because every layer is linear in the labels, the
+//! state after window k is "labels through k", which the engine rebuilds exactly from a
+//! checkpoint of label counts every `checkpoint_every` windows plus the per-window sparse
+//! deltas; the weights and placements of every window are kept, so [`Engine::snapshot`]
+//! returns the six layers, M, the weights and the map at any earlier window, the same as an
+//! engine that stopped there. Everything random takes the seed of the config.
+
+pub mod comm;
+pub mod fusion;
+pub mod grid;
+pub mod kernel;
+pub mod layers;
+pub mod likelihood;
+pub mod method;
+pub mod normals;
+pub mod pdr;
+pub mod raster;
+pub mod surface;
+pub mod weights;
+pub mod window;
+
+pub use fusion::{CellClass, FusedMap, IndoorWeightSet, WeightSet};
+pub use grid::GridSpec;
+pub use layers::{Layer, LayerSet};
+pub use method::Method;
+pub use surface::Placement;
+pub use weights::{Estimate, FilterParams};
+pub use window::{Window, Windows, build_windows};
+
+use crate::drill::Drill;
+use crate::rng::Rng;
+use layers::{Channel, DeltaBuilder, Impulses, KernelBank, UNIT, WindowDelta};
+use likelihood::{LabelRules, Labeler, LrsParams};
+use surface::SurfaceParams;
+use weights::{Evidence, HitEvidence, LinkEvidence, WeightFilter};
+use window::{PositionLog, WindowParams};
+
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    #[error(transparent)]
+    Grid(#[from] grid::GridError),
+    #[error(transparent)]
+    Window(#[from] window::WindowError),
+    #[error("{0} must be a positive number, got {1}")]
+    BadParameter(&'static str, f64),
+}
+
+/// Everything the engine needs to know, with the paper's defaults taken from the drill.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineConfig {
+    pub method: Method,
+    pub grid: GridSpec,
+    pub window: WindowParams,
+    pub lrs: LrsParams,
+    pub gps_sigma_m: f64,
+    pub pdr_sigma_m: f64,
+    pub radio_range_m: f64,
+    pub max_step_m: f64,
+    pub filter: FilterParams,
+    pub indoor_filter: FilterParams,
+    pub surface: SurfaceParams,
+    pub checkpoint_every: usize,
+    pub seed: u64,
+}
+
+impl EngineConfig {
+    pub fn for_drill(drill: &Drill, method: Method) -> Result<EngineConfig, EngineError> {
+        let c = &drill.config;
+        for (name, v) in [
+            ("window_s", c.window_s),
+            ("radio_range_m", c.radio_range_m),
+            ("lrs max_range_m", c.lrs_max_range_m),
+            ("gps_sigma_m", c.gps_sigma_m),
+            ("pdr_sigma_m", c.pdr_sigma_m),
+            ("cell_m", c.cell_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(EngineError::BadParameter(name, v));
+            }
+        }
+        let grid = GridSpec::covering(drill.bounds(), c.cell_m)?;
+        let window = WindowParams::for_drill(drill);
+        let indoor_filter = FilterParams { particles: 64, ..FilterParams::default() };
+        Ok(EngineConfig {
+            method,
+            grid,
+            window,
+            lrs: LrsParams { max_range_m: c.lrs_max_range_m, reach_m: c.lrs_reach_m },
+            gps_sigma_m: c.gps_sigma_m,
+            pdr_sigma_m: c.pdr_sigma_m,
+            radio_range_m: c.radio_range_m,
+            max_step_m: (5.0 * c.window_s).max(25.0),
+            filter: FilterParams::default(),
+            indoor_filter,
+            surface: SurfaceParams::default(),
+            checkpoint_every: 16,
+            seed: 1,
+        })
+    }
+}
+
+/// What the engine decided in one window.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct WindowRecord {
+    pub outdoor: Estimate,
+    pub indoor: Estimate,
+    /// The weights of the map at this window, on raw layers.
+    pub weights: WeightSet,
+    pub indoor_weights: IndoorWeightSet,
+    /// s_l: the mean of each outdoor layer over observed cells (what normalised weights divide).
+    pub scales: [f64; 4],
+    pub indoor_scales: [f64; 2],
+    pub placements: Vec<Placement>,
+    /// Sparse label entries the window added.
+    pub label_entries: usize,
+}
+
+/// The state after window k.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub window: usize,
+    pub layers: LayerSet,
+    pub map: FusedMap,
+    pub record: WindowRecord,
+}
+
+/// The incremental engine of one method.
+#[derive(Debug)]
+pub struct Engine {
+    config: EngineConfig,
+    rules: LabelRules,
+    kernels: KernelBank,
+    labeler: Labeler,
+    delta: DeltaBuilder,
+    head: Impulses,
+    checkpoints: Vec<Impulses>,
+    deltas: Vec<WindowDelta>,
+    records: Vec<WindowRecord>,
+    outdoor: WeightFilter,
+    indoor: WeightFilter,
+    previous: Vec<Option<PositionLog>>,
+    rng: Rng,
+}
+
+impl Engine {
+    pub fn new(config: EngineConfig) -> Engine {
+        let kernels =
+            KernelBank::new(config.gps_sigma_m, config.pdr_sigma_m, config.grid.cell_m, config.method.spreads());
+        let mut rng = Rng::new(config.seed);
+        let outdoor = WeightFilter::new(config.filter, 4, rng.next_u64());
+        let indoor = WeightFilter::new(config.indoor_filter, 2, rng.next_u64());
+        Engine {
+            rules: config.method.rules(config.max_step_m),
+            kernels,
+            labeler: Labeler::new(config.grid),
+            delta: DeltaBuilder::new(),
+            head: Impulses::new(config.grid.len()),
+            checkpoints: Vec::new(),
+            deltas: Vec::new(),
+            records: Vec::new(),
+            outdoor,
+            indoor,
+            previous: Vec::new(),
+            rng,
+            config,
+        }
+    }
+
+    pub fn config(&self) -> &EngineConfig {
+        &self.config
+    }
+
+    pub fn method(&self) -> Method {
+        self.config.method
+    }
+
+    /// Windows ingested so far.
+    pub fn len(&self) -> usize {
+        self.records.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.records.is_empty()
+    }
+
+    pub fn records(&self) -> &[WindowRecord] {
+        &self.records
+    }
+
+    pub fn kernels(&self) -> &KernelBank {
+        &self.kernels
+    }
+
+    /// Bytes held by label counts, checkpoints and deltas.
+    pub fn memory_bytes(&self) -> usize {
+        self.head.heap_bytes()
+            + self.checkpoints.iter().map(Impulses::heap_bytes).sum::<usize>()
+            + self.deltas.iter().map(WindowDelta::heap_bytes).sum::<usize>()
+            + self.labeler.grid.len() * 12
+    }
+
+    fn scales(&self, imp: &Impulses) -> ([f64; 4], [f64; 2]) {
+        let mean = |total: f64, support: usize| {
+            if total > 0.0 && support > 0 { total / UNIT as f64 / support as f64 } else { 1.0 }
+        };
+        let out_mass = self.kernels.outdoor.mass();
+        let outdoor = std::array::from_fn(|l| mean(out_mass * imp.totals[l] as f64, imp.support_outdoor));
+        let indoor = std::array::from_fn(|i| {
+            let layer = if i == 0 { Layer::InPo } else { Layer::InPm };
+            let total: f64 = (0..layers::INDOOR_BINS)
+                .map(|b| {
+                    let c = Channel::Layer(layer, b).index();
+                    self.kernels.kernel(c).mass() * imp.totals[c] as f64
+                })
+                .sum();
+            mean(total, imp.support_indoor)
+        });
+        (outdoor, indoor)
+    }
+
+    /// Ingests the next window (`window.k` must equal [`Engine::len`]; windows come in order).
+    pub fn ingest(&mut self, drill: &Drill, window: &Window) {
+        let k = self.records.len();
+        if self.previous.len() < drill.nodes.len() {
+            self.previous.resize(drill.nodes.len(), None);
+        }
+        let method = self.config.method;
+        let needs_map = method.adaptive() || method.anti_aliasing();
+        let prior = needs_map.then(|| LayerSet::from_impulses(self.config.grid, &self.head, &self.kernels));
+        let (prior_scales, prior_indoor_scales) = self.scales(&self.head);
+
+        // Weights W^k: estimated from this window's logs against the map through k − 1.
+        let (mut out_est, mut in_est) = (self.outdoor.last(), self.indoor.last());
+        if method.adaptive()
+            && let Some(prior) = &prior
+        {
+            let (ev_out, ev_in) = self.evidence(drill, window, prior, &prior_scales, &prior_indoor_scales);
+            out_est = self.outdoor.update(&ev_out);
+            in_est = self.indoor.update(&ev_in);
+        }
+
+        // Surface anti-aliasing against the prior map with this window's weights.
+        let mut placements = Vec::new();
+        if method.anti_aliasing()
+            && let Some(prior) = &prior
+        {
+            let (w, wi) = if method.adaptive() {
+                raw_weights(&out_est, &in_est, &prior_scales, &prior_indoor_scales)
+            } else {
+                method.fixed_weights(&self.head)
+            };
+            let field = FusedMap::fuse(prior, &w, &wi, None).boundary_field();
+            placements = self.place_scans(drill, window, &field);
+        }
+
+        self.label_window(drill, window, &placements);
+        let delta = self.delta.finish();
+        if k.is_multiple_of(self.config.checkpoint_every.max(1)) {
+            self.checkpoints.push(self.head.clone());
+        }
+        self.head.apply(&delta);
+        let (scales, indoor_scales) = self.scales(&self.head);
+        let (weights, indoor_weights) = if method.adaptive() {
+            raw_weights(&out_est, &in_est, &scales, &indoor_scales)
+        } else {
+            method.fixed_weights(&self.head)
+        };
+        self.records.push(WindowRecord {
+            outdoor: out_est,
+            indoor: in_est,
+            weights,
+            indoor_weights,
+            scales,
+            indoor_scales,
+            placements,
+            label_entries: delta.len(),
+        });
+        self.deltas.push(delta);
+        for (prev, cur) in self.previous.iter_mut().zip(&window.positions) {
+            *prev = *cur;
+        }
+    }
+
+    fn label_window(&mut self, drill: &Drill, window: &Window, placements: &[Placement]) {
+        let rules = self.rules;
+        let lrs = self.config.lrs;
+        for (node, current) in window.positions.iter().enumerate() {
+            let poses = window.lrs.iter().find(|l| l.node as usize == node).map_or(&[][..], |l| &l.scans[..]);
+            let previous = self.previous.get(node).and_then(|p| p.as_ref());
+            likelihood::label_node_window(
+                &mut self.labeler,
+                &drill.scans,
+                poses,
+                previous,
+                current.as_ref(),
+                &rules,
+                &lrs,
+                &self.kernels,
+                &mut self.delta,
+            );
+        }
+        if rules.comm {
+            for log in &window.comms {
+                comm::label_comm_log(&mut self.labeler, log, self.config.radio_range_m, &mut self.delta);
+            }
+        }
+        for p in placements {
+            let Some(scan) = drill.scans.get(p.scan) else { continue };
+            surface::vote_scan(&mut self.labeler, scan, p.xy, p.yaw_rad, &lrs, &mut self.delta);
+        }
+    }
+
+    /// The evidence window k offers the outdoor and the indoor filter.
+    fn evidence(
+        &mut self,
+        drill: &Drill,
+        window: &Window,
+        prior: &LayerSet,
+        scales: &[f64; 4],
+        indoor_scales: &[f64; 2],
+    ) -> (Evidence, Evidence) {
+        let (mut out, mut ind) = (Evidence::default(), Evidence::default());
+        let lrs = self.config.lrs;
+        let per_scan = self.config.filter.hits_per_scan;
+        for log in &window.lrs {
+            let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
+            let Some(scan) = drill.scans.get(pose.scan) else { continue };
+            for h in normals::scan_normals(scan, pose.yaw_rad, &lrs, per_scan) {
+                let p = [pose.xy[0] + h.rel[0], pose.xy[1] + h.rel[1]];
+                let normal = [h.normal[0] as f32, h.normal[1] as f32];
+                let (layers_used, sc, target): (&[Layer], &[f64], &mut Evidence) = if pose.indoor {
+                    (&[Layer::InPo, Layer::InPm], indoor_scales, &mut ind)
+                } else {
+                    (&[Layer::Po, Layer::Pm, Layer::Co, Layer::Cm], scales, &mut out)
+                };
+                let mut e = HitEvidence { values: [0.0; 4], grads: [[0.0; 2]; 4], normal };
+                let mut inside = true;
+                for (i, &l) in layers_used.iter().enumerate() {
+                    match prior.sample(l, p) {
+                        Some((v, g)) => {
+                            let s = sc[i] as f32;
+                            e.values[i] = v / s;
+                            e.grads[i] = [g[0] / s, g[1] / s];
+                        }
+                        None => inside = false,
+                    }
+                }
+                if inside {
+                    target.hits.push(e);
+                }
+            }
+        }
+        let mut links: Vec<(&window::Link, [f64; 2])> =
+            window.comms.iter().flat_map(|c| c.links.iter().map(move |l| (l, c.from))).collect();
+        let cap = self.config.filter.links_per_window;
+        if links.len() > cap {
+            // A seeded partial shuffle picks the sample.
+            for i in 0..cap {
+                let j = i + self.rng.below(links.len() - i);
+                links.swap(i, j);
+            }
+            links.truncate(cap);
+        }
+        let grid = self.config.grid;
+        for (link, from) in links {
+            let cells: Vec<[f32; 4]> = raster::segment_cells(&grid, from, link.to)
+                .into_iter()
+                .map(|c| std::array::from_fn(|l| prior.h[l][c] / scales[l] as f32))
+                .collect();
+            if !cells.is_empty() {
+                out.links.push(LinkEvidence::new(link.heard, cells));
+            }
+        }
+        (out, ind)
+    }
+
+    fn place_scans(&mut self, drill: &Drill, window: &Window, field: &[f32]) -> Vec<Placement> {
+        let mut out = Vec::new();
+        let params = self.config.surface;
+        for log in &window.lrs {
+            let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
+            if pose.indoor && !self.rules.indoor {
+                continue;
+            }
+            let Some(scan) = drill.scans.get(pose.scan) else { continue };
+            let normals = normals::scan_normals(scan, pose.yaw_rad, &self.config.lrs, params.hits_per_scan);
+            if let Some((shift, turn, score)) =
+                surface::place_scan(&self.config.grid, field, &normals, pose.xy, pose.sigma_m, &params)
+            {
+                out.push(Placement {
+                    node: log.node,
+                    scan: pose.scan,
+                    xy: [pose.xy[0] + shift[0], pose.xy[1] + shift[1]],
+                    yaw_rad: pose.yaw_rad + turn,
+                    shift_m: shift,
+                    turn_rad: turn,
+                    score,
+                });
+            }
+        }
+        out
+    }
+
+    /// Label counts after window k, rebuilt from the nearest checkpoint.
+    pub fn impulses_at(&self, k: usize) -> Option<Impulses> {
+        if k >= self.records.len() {
+            return None;
+        }
+        let every = self.config.checkpoint_every.max(1);
+        let c = k / every;
+        let mut imp = self.checkpoints.get(c)?.clone();
+        for d in &self.deltas[c * every..=k] {
+            imp.apply(d);
+        }
+        Some(imp)
+    }
+
+    /// The layers, map and weights after window k.
+    pub fn snapshot(&self, k: usize) -> Option<Snapshot> {
+        let imp = if k + 1 == self.records.len() { self.head.clone() } else { self.impulses_at(k)? };
+        let record = self.records.get(k)?.clone();
+        let layers = LayerSet::from_impulses(self.config.grid, &imp, &self.kernels);
+        let hit = imp.channel(Channel::SurfaceHit.index());
+        let free = imp.channel(Channel::SurfaceFree.index());
+        let surface = match (hit, free) {
+            (None, None) => None,
+            (h, f) => Some((h.unwrap_or(&[]), f.unwrap_or(&[]))),
+        };
+        let map = FusedMap::fuse(&layers, &record.weights, &record.indoor_weights, surface);
+        Some(Snapshot { window: k, layers, map, record })
+    }
+
+    /// Ingests every window of a drill (the headless path).
+    pub fn run(drill: &Drill, config: EngineConfig) -> Result<(Engine, Windows), EngineError> {
+        let windows = build_windows(drill, &config.window)?;
+        let mut engine = Engine::new(config);
+        for w in &windows.windows {
+            engine.ingest(drill, w);
+        }
+        Ok((engine, windows))
+    }
+}
+
+fn raw_weights(
+    out: &Estimate,
+    ind: &Estimate,
+    scales: &[f64; 4],
+    indoor_scales: &[f64; 2],
+) -> (WeightSet, IndoorWeightSet) {
+    let w = out.raw(scales);
+    let wi = ind.raw(&[indoor_scales[0], indoor_scales[1], 1.0, 1.0]);
+    (
+        WeightSet { w_po: w[0], w_pm: w[1], w_co: w[2], w_cm: w[3], alpha: w[weights::ALPHA] },
+        IndoorWeightSet { w_po: wi[0], w_pm: wi[1], alpha: wi[weights::ALPHA] },
+    )
+}

@@ -1,0 +1,142 @@
+//! Map generation from likelihood values (Section IV-C, Eq. 3 and 4).
+//!
+//! M_obs = w_p:o·H_p:o − w_p:m·H_p:m + w_c:o·H_c:o − w_c:m·H_c:m (Eq. 3) and
+//! M̃_obs = w̃_p:o·H̃_p:o − w̃_p:m·H̃_p:m (Eq. 4); a cell is obstacle when M ≥ α (M̃ ≥ α̃).
+//! The indoor and outdoor maps merge into one by each cell's flag: a cell is indoor when the
+//! indoor position+LRS evidence there outweighs the outdoor position+LRS evidence (the
+//! communication layers do not vote, since failed links cross buildings wholesale).
+
+use super::grid::GridSpec;
+use super::layers::{Layer, LayerSet};
+use serde::{Deserialize, Serialize};
+
+/// W^k of Section IV-C, applying to the layers H as stored (likelihood units).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct WeightSet {
+    pub w_po: f64,
+    pub w_pm: f64,
+    pub w_co: f64,
+    pub w_cm: f64,
+    /// α, the outdoor obstacle boundary threshold.
+    pub alpha: f64,
+}
+
+/// W̃^k: the indoor weights and α̃.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct IndoorWeightSet {
+    pub w_po: f64,
+    pub w_pm: f64,
+    pub alpha: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum CellClass {
+    Obstacle = 0,
+    Movable = 1,
+}
+
+/// Eq. 3 over the grid.
+pub fn m_obs(layers: &LayerSet, w: &WeightSet) -> Vec<f32> {
+    let (po, pm, co, cm) = (layers.get(Layer::Po), layers.get(Layer::Pm), layers.get(Layer::Co), layers.get(Layer::Cm));
+    let (a, b, c, d) = (w.w_po as f32, w.w_pm as f32, w.w_co as f32, w.w_cm as f32);
+    (0..po.len()).map(|i| a * po[i] - b * pm[i] + c * co[i] - d * cm[i]).collect()
+}
+
+/// Eq. 4 over the grid.
+pub fn m_obs_indoor(layers: &LayerSet, w: &IndoorWeightSet) -> Vec<f32> {
+    let (po, pm) = (layers.get(Layer::InPo), layers.get(Layer::InPm));
+    let (a, b) = (w.w_po as f32, w.w_pm as f32);
+    po.iter().zip(pm).map(|(&o, &m)| a * o - b * m).collect()
+}
+
+/// The fused map of one moment: both M fields, the merged classification before and after
+/// surface anti-aliasing (Section IV-D), and the weights that made it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FusedMap {
+    pub grid: GridSpec,
+    pub m_outdoor: Vec<f32>,
+    pub m_indoor: Vec<f32>,
+    pub indoor: Vec<bool>,
+    pub before: Vec<CellClass>,
+    pub after: Vec<CellClass>,
+    pub weights: WeightSet,
+    pub indoor_weights: IndoorWeightSet,
+}
+
+impl FusedMap {
+    /// Fuses the layers; `surface` is the (hit, free) vote counts of placed anti-aliasing
+    /// scans, which decide a cell's class after anti-aliasing wherever they exist.
+    pub fn fuse(
+        layers: &LayerSet,
+        weights: &WeightSet,
+        indoor_weights: &IndoorWeightSet,
+        surface: Option<(&[u32], &[u32])>,
+    ) -> FusedMap {
+        let m_outdoor = m_obs(layers, weights);
+        let m_indoor = m_obs_indoor(layers, indoor_weights);
+        let (po, pm, ipo, ipm) =
+            (layers.get(Layer::Po), layers.get(Layer::Pm), layers.get(Layer::InPo), layers.get(Layer::InPm));
+        let indoor: Vec<bool> = (0..po.len()).map(|i| ipo[i] + ipm[i] > po[i] + pm[i]).collect();
+        let (a_out, a_in) = (weights.alpha as f32, indoor_weights.alpha as f32);
+        let before: Vec<CellClass> = (0..po.len())
+            .map(|i| {
+                let obstacle = if indoor[i] { m_indoor[i] >= a_in } else { m_outdoor[i] >= a_out };
+                if obstacle { CellClass::Obstacle } else { CellClass::Movable }
+            })
+            .collect();
+        let after = match surface {
+            Some((hit, free)) => apply_surface(&before, hit, free),
+            None => before.clone(),
+        };
+        FusedMap {
+            grid: layers.grid,
+            m_outdoor,
+            m_indoor,
+            indoor,
+            before,
+            after,
+            weights: *weights,
+            indoor_weights: *indoor_weights,
+        }
+    }
+
+    /// M − α (outdoor cells) and M̃ − α̃ (indoor cells): the field whose zero level is the
+    /// obstacle boundary before anti-aliasing.
+    pub fn boundary_field(&self) -> Vec<f32> {
+        let (a, ai) = (self.weights.alpha as f32, self.indoor_weights.alpha as f32);
+        (0..self.m_outdoor.len())
+            .map(|i| if self.indoor[i] { self.m_indoor[i] - ai } else { self.m_outdoor[i] - a })
+            .collect()
+    }
+
+    /// The map shown by default: after anti-aliasing.
+    pub fn classes(&self) -> &[CellClass] {
+        &self.after
+    }
+
+    pub fn obstacle_share(&self) -> f64 {
+        let n = self.after.len().max(1);
+        self.after.iter().filter(|&&c| c == CellClass::Obstacle).count() as f64 / n as f64
+    }
+}
+
+/// A cell seen by placed scans takes their verdict: obstacle if at least as many placed scans
+/// ended in it as saw through it, movable otherwise.
+pub fn apply_surface(before: &[CellClass], hit: &[u32], free: &[u32]) -> Vec<CellClass> {
+    before
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| {
+            let h = hit.get(i).copied().unwrap_or(0);
+            let f = free.get(i).copied().unwrap_or(0);
+            if h == 0 && f == 0 {
+                c
+            } else if h >= f {
+                CellClass::Obstacle
+            } else {
+                CellClass::Movable
+            }
+        })
+        .collect()
+}

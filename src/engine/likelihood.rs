@@ -1,0 +1,258 @@
+//! Labelling from position and LRS logs (Section IV-A, steps (1)–(4)).
+//!
+//! (1) Each beam of a scan labels the cells within d_h of the scanner "movable" and the cells
+//! from d_h to R_L "obstacle" (buildings are thick, so what lies behind a surface is likely
+//! obstacle too). (2) The segment between P_i^(k−1) and P_i^k is "movable". (3)–(4) Every
+//! labelled cell then adds e(Δx, Δy) of Eq. 1 to the layer of its indoor/outdoor flag; that
+//! spreading is the convolution in [`super::layers`], so here a label is one count in a channel.
+//! A cell is labelled at most once per log (a label is set membership), which a per-cell stamp
+//! enforces without clearing anything between logs.
+//!
+//! Beams: a range at or beyond the scanner's reach (no return) or beyond R_L labels the whole
+//! R_L "movable"; a zero, negative or non-finite range is no measurement and labels nothing.
+
+use super::grid::GridSpec;
+use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
+use super::raster::walk_segment;
+use super::window::{PositionLog, ScanPose};
+use crate::drill::Scan;
+use std::collections::HashMap;
+
+/// What a method labels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LabelRules {
+    /// Use LRS beams at all.
+    pub lrs: bool,
+    /// Paper: obstacle from d_h to R_L. Occupancy grid: only the cell of the hit.
+    pub obstacle_to_range: bool,
+    pub trajectories: bool,
+    pub comm: bool,
+    /// Use indoor (PDR) logs.
+    pub indoor: bool,
+    /// Longer steps between windows are position glitches, not walks.
+    pub max_step_m: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LrsParams {
+    /// R_L.
+    pub max_range_m: f64,
+    /// The scanner's own reach: ranges at or beyond it are "no return".
+    pub reach_m: f64,
+}
+
+/// What one beam measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Beam {
+    /// A surface at this distance (≤ R_L).
+    Hit(f64),
+    /// Free space up to R_L.
+    Clear,
+    /// No measurement.
+    Invalid,
+}
+
+impl LrsParams {
+    pub fn classify(&self, range_m: f32) -> Beam {
+        let r = range_m as f64;
+        if !(r.is_finite() && r > 0.0) {
+            Beam::Invalid
+        } else if r >= self.reach_m || r > self.max_range_m {
+            Beam::Clear
+        } else {
+            Beam::Hit(r)
+        }
+    }
+}
+
+/// Beam directions relative to the scanner, cached per scan geometry.
+#[derive(Clone, Debug, Default)]
+pub struct BeamTable {
+    tables: HashMap<(u64, u64, usize), Vec<[f64; 2]>>,
+}
+
+impl BeamTable {
+    /// Unit vectors of every beam in the drill frame for a scan at heading `yaw_rad`.
+    pub fn directions(&mut self, scan: &Scan, yaw_rad: f64, out: &mut Vec<[f64; 2]>) {
+        let key = (scan.angle_min_rad.to_bits(), scan.angle_step_rad.to_bits(), scan.ranges_m.len());
+        let rel = self.tables.entry(key).or_insert_with(|| {
+            (0..scan.ranges_m.len())
+                .map(|j| {
+                    let a = scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+                    [libm::cos(a), libm::sin(a)]
+                })
+                .collect()
+        });
+        let (c, s) = (libm::cos(yaw_rad), libm::sin(yaw_rad));
+        out.clear();
+        out.extend(rel.iter().map(|&[x, y]| [c * x - s * y, s * x + c * y]));
+    }
+}
+
+/// Collects the labels of one log at a time into a window's delta.
+#[derive(Debug)]
+pub struct Labeler {
+    pub grid: GridSpec,
+    stamp: u32,
+    movable_stamp: Vec<u32>,
+    obstacle_stamp: Vec<u32>,
+    /// For comm obstacle labels: the largest p(d) amount given to a cell in this log.
+    obstacle_amount: Vec<u32>,
+    movable: Vec<(usize, Channel)>,
+    obstacle: Vec<(usize, Channel)>,
+    beams: BeamTable,
+    dirs: Vec<[f64; 2]>,
+}
+
+impl Labeler {
+    pub fn new(grid: GridSpec) -> Labeler {
+        let n = grid.len();
+        Labeler {
+            grid,
+            stamp: 0,
+            movable_stamp: vec![0; n],
+            obstacle_stamp: vec![0; n],
+            obstacle_amount: vec![0; n],
+            movable: Vec::new(),
+            obstacle: Vec::new(),
+            beams: BeamTable::default(),
+            dirs: Vec::new(),
+        }
+    }
+
+    /// Starts a new log: earlier labels no longer count as "already labelled".
+    pub fn begin_log(&mut self) {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.movable_stamp.iter_mut().for_each(|s| *s = 0);
+            self.obstacle_stamp.iter_mut().for_each(|s| *s = 0);
+            self.stamp = 1;
+        }
+        self.movable.clear();
+        self.obstacle.clear();
+    }
+
+    pub fn label_movable(&mut self, cell: usize, channel: Channel) {
+        if self.movable_stamp[cell] != self.stamp {
+            self.movable_stamp[cell] = self.stamp;
+            self.movable.push((cell, channel));
+        }
+    }
+
+    /// An obstacle label of `amount` fixed-point units; a cell labelled twice in one log keeps
+    /// the larger amount.
+    pub fn label_obstacle(&mut self, cell: usize, channel: Channel, amount: u32) {
+        if self.obstacle_stamp[cell] != self.stamp {
+            self.obstacle_stamp[cell] = self.stamp;
+            self.obstacle_amount[cell] = amount;
+            self.obstacle.push((cell, channel));
+        } else if amount > self.obstacle_amount[cell] {
+            self.obstacle_amount[cell] = amount;
+        }
+    }
+
+    /// Moves this log's labels into the delta: movable labels to the movable twin of the
+    /// obstacle channel they were given.
+    pub fn end_log(&mut self, delta: &mut DeltaBuilder) {
+        for &(cell, ch) in &self.movable {
+            delta.add(ch, cell, UNIT);
+        }
+        for &(cell, ch) in &self.obstacle {
+            delta.add(ch, cell, self.obstacle_amount[cell]);
+        }
+        self.movable.clear();
+        self.obstacle.clear();
+    }
+
+    /// Step (1) for one scan placed at `pose` (with `yaw_rad` possibly corrected).
+    pub fn label_scan(
+        &mut self,
+        scan: &Scan,
+        xy: [f64; 2],
+        yaw_rad: f64,
+        lrs: &LrsParams,
+        obstacle_to_range: bool,
+        channels: (Channel, Channel),
+    ) {
+        let (obstacle_ch, movable_ch) = channels;
+        let mut dirs = std::mem::take(&mut self.dirs);
+        self.beams.directions(scan, yaw_rad, &mut dirs);
+        let grid = self.grid;
+        let r_l = lrs.max_range_m;
+        for (&range, d) in scan.ranges_m.iter().zip(&dirs) {
+            let hit = match lrs.classify(range) {
+                Beam::Invalid => continue,
+                Beam::Clear => f64::INFINITY,
+                Beam::Hit(r) => r,
+            };
+            let end = if hit.is_finite() && !obstacle_to_range { hit } else { r_l };
+            let b = [xy[0] + d[0] * end, xy[1] + d[1] * end];
+            walk_segment(&grid, xy, b, |cell, _enter, exit| {
+                if exit <= hit {
+                    self.label_movable(cell, movable_ch);
+                } else {
+                    self.label_obstacle(cell, obstacle_ch, UNIT);
+                }
+            });
+        }
+        self.dirs = dirs;
+    }
+
+    /// Step (2): the walked segment is movable.
+    pub fn label_path(&mut self, a: [f64; 2], b: [f64; 2], movable_ch: Channel) {
+        let grid = self.grid;
+        walk_segment(&grid, a, b, |cell, _, _| self.label_movable(cell, movable_ch));
+    }
+}
+
+/// The (obstacle, movable) channels for a log with this position.
+pub fn channels_for(indoor: bool, sigma_m: f64, kernels: &KernelBank) -> (Channel, Channel) {
+    if indoor {
+        let b = kernels.indoor_bin(sigma_m);
+        (Channel::Layer(Layer::InPo, b), Channel::Layer(Layer::InPm, b))
+    } else {
+        (Channel::Layer(Layer::Po, 0), Channel::Layer(Layer::Pm, 0))
+    }
+}
+
+/// Labels one node's position+LRS log of one window (steps (1) and (2)).
+#[allow(clippy::too_many_arguments)]
+pub fn label_node_window(
+    labeler: &mut Labeler,
+    scans: &[Scan],
+    poses: &[ScanPose],
+    previous: Option<&PositionLog>,
+    current: Option<&PositionLog>,
+    rules: &LabelRules,
+    lrs: &LrsParams,
+    kernels: &KernelBank,
+    delta: &mut DeltaBuilder,
+) {
+    labeler.begin_log();
+    // Labels take the flag of P_i^k; a scan from a window whose position is unknown keeps the
+    // flag of its own pose.
+    let flag = |indoor: bool, sigma: f64| match current {
+        Some(p) => channels_for(p.indoor, p.sigma_m, kernels),
+        None => channels_for(indoor, sigma, kernels),
+    };
+    if rules.lrs {
+        for pose in poses {
+            if pose.indoor && !rules.indoor {
+                continue;
+            }
+            let Some(scan) = scans.get(pose.scan) else { continue };
+            let ch = flag(pose.indoor, pose.sigma_m);
+            labeler.label_scan(scan, pose.xy, pose.yaw_rad, lrs, rules.obstacle_to_range, ch);
+        }
+    }
+    if rules.trajectories
+        && let (Some(a), Some(b)) = (previous, current)
+        && (rules.indoor || !b.indoor)
+    {
+        let len = ((a.xy[0] - b.xy[0]).powi(2) + (a.xy[1] - b.xy[1]).powi(2)).sqrt();
+        if len <= rules.max_step_m {
+            labeler.label_path(a.xy, b.xy, channels_for(b.indoor, b.sigma_m, kernels).1);
+        }
+    }
+    labeler.end_log(delta);
+}

@@ -1,0 +1,213 @@
+//! Surface anti-aliasing with LRS logs (Section IV-D, Fig. 5).
+//!
+//! The fused map's boundaries are blurred by the position error. Each window, one scan per LRS
+//! node (the middle one of its log) is placed where its surface normals agree best with the
+//! map's: a candidate pose q around the logged one has P(L | W, q) = exp(β·Σ_h (a_h − 1)), the
+//! normal-agreement likelihood of the weight filter (Section IV-C), multiplied by the position
+//! and heading error densities (Gaussian, σ = the pose's position σ and `heading_sigma_rad`).
+//! The search is coarse to fine: a grid of shifts and turns, then a finer grid around the best.
+//! A placement whose mean agreement passes `threshold` is applied: its beams vote "hit" for the
+//! cell where they end and "free" for the cells they cross up to one cell before it, and those
+//! votes decide the class of the cells they touch in the map after anti-aliasing. Beams that
+//! meet the surface at a grazing angle (over 60° from its normal) vote only "hit": with any
+//! pose error they run inside the wall before they end, and would clear it.
+
+use super::grid::GridSpec;
+use super::layers::{Channel, DeltaBuilder, UNIT, sample_field};
+use super::likelihood::{Beam, Labeler, LrsParams};
+use super::normals::{HitNormal, agreement};
+use super::raster::walk_segment;
+use crate::drill::{NodeId, Scan};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SurfaceParams {
+    pub hits_per_scan: usize,
+    /// The largest shift searched, metres (capped further at 2σ of the pose).
+    pub max_shift_m: f64,
+    pub coarse_step_m: f64,
+    pub max_turn_rad: f64,
+    pub coarse_turn_rad: f64,
+    pub heading_sigma_rad: f64,
+    /// Mean agreement a placement needs to be applied.
+    pub threshold: f64,
+    /// β of P(L | W, q), per hit.
+    pub beta: f64,
+    pub d0_m: f64,
+}
+
+impl Default for SurfaceParams {
+    fn default() -> Self {
+        SurfaceParams {
+            hits_per_scan: 40,
+            max_shift_m: 3.0,
+            coarse_step_m: 1.0,
+            max_turn_rad: 6f64.to_radians(),
+            coarse_turn_rad: 3f64.to_radians(),
+            heading_sigma_rad: 5f64.to_radians(),
+            threshold: 0.6,
+            beta: 0.5,
+            d0_m: 1.0,
+        }
+    }
+}
+
+/// A scan moved onto the map's surfaces.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    pub node: NodeId,
+    /// Index into the drill's scans.
+    pub scan: usize,
+    pub xy: [f64; 2],
+    pub yaw_rad: f64,
+    pub shift_m: [f64; 2],
+    pub turn_rad: f64,
+    pub score: f64,
+}
+
+/// The mean agreement of the scan's normals posed at (xy + shift, turned) with `field`
+/// (M − α over the grid).
+pub fn pose_agreement(
+    grid: &GridSpec,
+    field: &[f32],
+    normals: &[HitNormal],
+    xy: [f64; 2],
+    shift: [f64; 2],
+    turn: f64,
+    d0_m: f32,
+) -> f64 {
+    if normals.is_empty() {
+        return 0.0;
+    }
+    let (c, s) = (libm::cos(turn), libm::sin(turn));
+    let mut acc = 0.0f32;
+    for h in normals {
+        let r = [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]];
+        let p = [xy[0] + shift[0] + r[0], xy[1] + shift[1] + r[1]];
+        let n = [(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32];
+        if let Some((m, g)) = sample_field(grid, field, p) {
+            acc += agreement(m, g, n, d0_m);
+        }
+    }
+    acc as f64 / normals.len() as f64
+}
+
+/// Searches the best pose of a scan; returns (shift, turn, mean agreement) if the agreement
+/// passes the threshold.
+pub fn place_scan(
+    grid: &GridSpec,
+    field: &[f32],
+    normals: &[HitNormal],
+    xy: [f64; 2],
+    sigma_m: f64,
+    params: &SurfaceParams,
+) -> Option<([f64; 2], f64, f64)> {
+    if normals.len() < 8 {
+        return None;
+    }
+    let sigma = sigma_m.max(grid.cell_m * 0.25);
+    let max_shift = params.max_shift_m.min(2.0 * sigma).max(grid.cell_m * 0.5);
+    let n = normals.len() as f64;
+    let d0 = params.d0_m as f32;
+    // Log posterior of a pose: the agreement likelihood plus the log error densities.
+    let score = |shift: [f64; 2], turn: f64| {
+        let a = pose_agreement(grid, field, normals, xy, shift, turn, d0);
+        let log_prior = -(shift[0] * shift[0] + shift[1] * shift[1]) / (2.0 * sigma * sigma)
+            - (turn * turn) / (2.0 * params.heading_sigma_rad * params.heading_sigma_rad);
+        (params.beta * n * (a - 1.0) + log_prior, a)
+    };
+    let steps = |max: f64, step: f64| -> Vec<f64> {
+        let n = (max / step).floor() as i64;
+        (-n..=n).map(|i| i as f64 * step).collect()
+    };
+    let mut best = ([0.0, 0.0], 0.0, score([0.0, 0.0], 0.0));
+    let better = |a: (f64, f64), b: (f64, f64)| a.0 > b.0;
+    let coarse_step = params.coarse_step_m.min(max_shift);
+    for &dx in &steps(max_shift, coarse_step) {
+        for &dy in &steps(max_shift, coarse_step) {
+            for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
+                let s = score([dx, dy], dt);
+                if better(s, best.2) {
+                    best = ([dx, dy], dt, s);
+                }
+            }
+        }
+    }
+    let (fine, fine_turn) = (coarse_step / 4.0, params.coarse_turn_rad / 3.0);
+    let centre = best;
+    for i in -2..=2 {
+        for j in -2..=2 {
+            for t in -1..=1 {
+                let shift = [centre.0[0] + i as f64 * fine, centre.0[1] + j as f64 * fine];
+                let turn = centre.1 + t as f64 * fine_turn;
+                let s = score(shift, turn);
+                if better(s, best.2) {
+                    best = (shift, turn, s);
+                }
+            }
+        }
+    }
+    let (shift, turn, (_, agreement)) = best;
+    (agreement >= params.threshold).then_some((shift, turn, agreement))
+}
+
+/// Votes of one placed scan: "hit" where each beam ends, "free" up to one cell before it
+/// (none for grazing beams), "free" along the whole R_L for beams without a return.
+pub fn vote_scan(
+    labeler: &mut Labeler,
+    scan: &Scan,
+    xy: [f64; 2],
+    yaw_rad: f64,
+    lrs: &LrsParams,
+    delta: &mut DeltaBuilder,
+) {
+    let grid = labeler.grid;
+    let n = scan.ranges_m.len();
+    let beams: Vec<Beam> = scan.ranges_m.iter().map(|&r| lrs.classify(r)).collect();
+    let point = |j: usize, r: f64| {
+        let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+        [xy[0] + r * libm::cos(a), xy[1] + r * libm::sin(a)]
+    };
+    labeler.begin_log();
+    for j in 0..n {
+        let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+        let dir = [libm::cos(a), libm::sin(a)];
+        match beams[j] {
+            Beam::Invalid => {}
+            Beam::Clear => {
+                let end = [xy[0] + dir[0] * lrs.max_range_m, xy[1] + dir[1] * lrs.max_range_m];
+                walk_segment(&grid, xy, end, |cell, _, _| labeler.label_movable(cell, Channel::SurfaceFree));
+            }
+            Beam::Hit(r) => {
+                let p = point(j, r);
+                if let Some(cell) = grid.index_at(p) {
+                    labeler.label_obstacle(cell, Channel::SurfaceHit, UNIT);
+                }
+                // Incidence from the neighbouring hits: |cos| between the beam and the surface
+                // normal is |sin| between the beam and the tangent.
+                let neighbours = (j.checked_sub(1).map(|i| (i, beams[i])), beams.get(j + 1).map(|b| (j + 1, *b)));
+                let grazing = match neighbours {
+                    (Some((ia, Beam::Hit(ra))), Some((ib, Beam::Hit(rb)))) => {
+                        let (pa, pb) = (point(ia, ra), point(ib, rb));
+                        let t = [pb[0] - pa[0], pb[1] - pa[1]];
+                        let tl = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                        tl < 1e-9 || (dir[0] * t[1] - dir[1] * t[0]).abs() / tl < 0.5
+                    }
+                    _ => true,
+                };
+                if grazing {
+                    continue;
+                }
+                let stop = r - grid.cell_m;
+                if stop > 0.0 {
+                    walk_segment(&grid, xy, point(j, stop), |cell, _, exit| {
+                        if exit <= stop {
+                            labeler.label_movable(cell, Channel::SurfaceFree);
+                        }
+                    });
+                }
+            }
+        }
+    }
+    labeler.end_log(delta);
+}

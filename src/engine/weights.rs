@@ -1,0 +1,399 @@
+//! Adaptive weights by recursive Bayesian estimation (Section IV-C, Eq. 5 and 6).
+//!
+//! The posterior P(W^k | logs through k) is carried by a particle filter: each window the
+//! particles take a Gaussian random-walk step (the transition P(W^k | W^(k−1)) "with mean 0"),
+//! are weighted by the likelihood P(L^k, C^k, P^k | W^k), and are resampled when the effective
+//! sample size falls below half. The estimate is the particle of highest posterior density (a
+//! kernel density estimate over the weighted particles, bandwidth = the random-walk step), with
+//! the weighted standard deviation as the spread.
+//!
+//! Choices the paper leaves open, and why (docs/engine.md has the measurements):
+//! - Scale. M ≥ α is unchanged when all weights and α scale together, so the weights live on
+//!   the simplex Σw = 4 (outdoor) or Σw = 2 (indoor), where w = 1 each is the empirical map, and
+//!   they multiply layers normalised by their mean over observed cells (Ĥ_l = H_l / s_l, so a
+//!   weight compares like with like and α is in units of "one mean cell"). The weights applied
+//!   to raw H are w_l / s_l, which [`Estimate::raw`] returns.
+//! - Predictive likelihood. Window k's logs are scored against the map through window k − 1:
+//!   a map always agrees with the logs that built it, which would reward whichever layers a
+//!   window's own logs fill.
+//! - P(L, P | W) = σ(β_L·Σ_h (a_h − 1)): a_h ∈ [−1, 1] is the agreement of hit h's scan normal
+//!   with the map normal ([`super::normals::agreement`]); the sigmoid is centred on perfect
+//!   agreement, so over the range met in practice it is exp(β_L·Σ(a_h − 1)), a von Mises–Fisher
+//!   likelihood of the normals, and more hits are more evidence. (A sigmoid of the mean
+//!   agreement saturates near 1, where good maps live, and leaves the weights unidentified.)
+//! - P(C, P | W) = σ(β_C·(L_NP − n)), L_NP = L_N − L_P (η_N = η_P = 1): L_N sums over failed
+//!   links tanh(max over the link's cells of (M̂ − α)/τ), L_P the same over heard links, so each
+//!   link adds at most 1 and a consistent link (an obstacle cell on a failed link, none on a
+//!   heard one) approaches it. α enters because the map calls a cell obstacle when M ≥ α, not
+//!   M ≥ 0.
+//! - The two are multiplied (`Combine::Product`): the paper calls L and C independent, and
+//!   independent evidence multiplies. The paper's average (`Combine::Average`) is kept as an
+//!   option; with it, whichever source is less surprised dominates every window.
+//! - A window with neither hits nor links leaves the posterior as it was.
+
+use crate::rng::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Weights and α of one filter: [w_po, w_pm, w_co, w_cm, α] outdoors, [w_po, w_pm, 0, 0, α]
+/// indoors (normalised units, see the module doc).
+pub type WeightVector = [f64; 5];
+
+pub const ALPHA: usize = 4;
+/// The sign each weight's layer takes in M (Eq. 3).
+pub const SIGNS: [f32; 4] = [1.0, -1.0, 1.0, -1.0];
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FilterParams {
+    pub particles: usize,
+    /// Standard deviation of the random-walk step of each weight.
+    pub step_w: f64,
+    pub step_alpha: f64,
+    /// α is kept in [−alpha_limit, alpha_limit] (normalised units).
+    pub alpha_limit: f64,
+    pub beta_lrs: f64,
+    pub beta_comm: f64,
+    /// τ of the link consistency, normalised units.
+    pub tau_comm: f64,
+    pub combine: Combine,
+    /// d₀ of the map-normal magnitude φ, metres.
+    pub d0_m: f64,
+    /// Scan normals scored per scan.
+    pub hits_per_scan: usize,
+    /// Links scored per window (a seeded sample when there are more).
+    pub links_per_window: usize,
+}
+
+impl Default for FilterParams {
+    fn default() -> Self {
+        FilterParams {
+            particles: 128,
+            step_w: 0.03,
+            step_alpha: 0.01,
+            alpha_limit: 1.0,
+            beta_lrs: 0.25,
+            beta_comm: 0.25,
+            tau_comm: 0.5,
+            combine: Combine::Product,
+            d0_m: 1.5,
+            hits_per_scan: 48,
+            links_per_window: 48,
+        }
+    }
+}
+
+/// How P(L, P | W) and P(C, P | W) make P(L, C, P | W).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Combine {
+    Product,
+    Average,
+}
+
+/// One scan hit as the filter sees it: the normalised layers and their gradients there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HitEvidence {
+    pub values: [f32; 4],
+    pub grads: [[f32; 2]; 4],
+    pub normal: [f32; 2],
+}
+
+/// One link: the normalised layers of the cells it crosses (dominated cells removed: with
+/// non-negative weights a cell no larger than another in every signed term can never hold the
+/// maximum of M̂).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkEvidence {
+    pub heard: bool,
+    pub cells: Vec<[f32; 4]>,
+}
+
+impl LinkEvidence {
+    pub fn new(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
+        let signed: Vec<[f32; 4]> = cells.iter().map(|c| std::array::from_fn(|l| SIGNS[l] * c[l])).collect();
+        let mut keep: Vec<[f32; 4]> = Vec::new();
+        for (i, a) in signed.iter().enumerate() {
+            let dominated = signed
+                .iter()
+                .enumerate()
+                .any(|(j, b)| j != i && (0..4).all(|l| b[l] >= a[l]) && ((0..4).any(|l| b[l] > a[l]) || j < i));
+            if !dominated {
+                keep.push(cells[i]);
+            }
+        }
+        LinkEvidence { heard, cells: keep }
+    }
+}
+
+/// Everything window k offers the filter.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Evidence {
+    pub hits: Vec<HitEvidence>,
+    pub links: Vec<LinkEvidence>,
+}
+
+/// The filter's answer for one window.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct Estimate {
+    /// The highest-density particle (normalised units).
+    pub map: WeightVector,
+    pub mean: WeightVector,
+    pub std: WeightVector,
+    pub ess: f64,
+    /// False when the window had no evidence and the posterior was carried over.
+    pub updated: bool,
+}
+
+impl Estimate {
+    /// Weights on raw layers (w_l / s_l) and α.
+    pub fn raw(&self, scales: &[f64; 4]) -> WeightVector {
+        let mut w = self.map;
+        for l in 0..4 {
+            w[l] /= scales[l].max(1e-12);
+        }
+        w
+    }
+}
+
+/// ln σ(x), accurate for very negative x (where σ(x) underflows but ln σ(x) ≈ x).
+fn log_sigmoid(x: f64) -> f64 {
+    if x < -30.0 { x } else { -libm::log1p(libm::exp(-x)) }
+}
+
+/// The particle filter of Eq. 5 (outdoor, four weights) or Eq. 6 (indoor, two weights).
+#[derive(Clone, Debug)]
+pub struct WeightFilter {
+    pub params: FilterParams,
+    n_weights: usize,
+    weight_sum: f64,
+    particles: Vec<WeightVector>,
+    log_w: Vec<f64>,
+    rng: Rng,
+    last: Estimate,
+}
+
+impl WeightFilter {
+    /// `n_weights` is 4 outdoors and 2 indoors.
+    pub fn new(params: FilterParams, n_weights: usize, seed: u64) -> WeightFilter {
+        let mut rng = Rng::new(seed);
+        let weight_sum = n_weights as f64;
+        let n = params.particles.max(1);
+        let mut particles = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut x = [0.0; 5];
+            if i == 0 {
+                // One particle starts at the empirical guess w = 1, α = 0.
+                x[..n_weights].fill(1.0);
+            } else {
+                // Uniform on the simplex: normalised exponentials.
+                for v in x.iter_mut().take(n_weights) {
+                    *v = -libm::log(1.0 - rng.uniform());
+                }
+                let s: f64 = x[..n_weights].iter().sum();
+                for v in x.iter_mut().take(n_weights) {
+                    *v *= weight_sum / s;
+                }
+                x[ALPHA] = rng.range(-0.5, 0.5) * params.alpha_limit;
+            }
+            particles.push(x);
+        }
+        let mut f = WeightFilter {
+            params,
+            n_weights,
+            weight_sum,
+            particles,
+            log_w: vec![0.0; n],
+            rng,
+            last: Estimate::default(),
+        };
+        f.last = f.estimate(false);
+        f
+    }
+
+    pub fn n_weights(&self) -> usize {
+        self.n_weights
+    }
+
+    pub fn last(&self) -> Estimate {
+        self.last
+    }
+
+    /// Log-likelihood of the window's evidence under one weight vector.
+    pub fn log_likelihood(&self, x: &WeightVector, ev: &Evidence) -> Option<f64> {
+        let nw = self.n_weights;
+        let w: [f32; 4] = std::array::from_fn(|l| if l < nw { SIGNS[l] * x[l] as f32 } else { 0.0 });
+        let alpha = x[ALPHA] as f32;
+        let mut parts: Vec<f64> = Vec::with_capacity(2);
+        if !ev.hits.is_empty() {
+            let d0 = self.params.d0_m as f32;
+            let mut acc = 0.0f64;
+            for h in &ev.hits {
+                let mut m = -alpha;
+                let mut g = [0.0f32; 2];
+                // Weights beyond `nw` are zero, so all four terms can be summed.
+                for ((wl, v), gl) in w.iter().zip(&h.values).zip(&h.grads) {
+                    m += wl * v;
+                    g[0] += wl * gl[0];
+                    g[1] += wl * gl[1];
+                }
+                acc += (super::normals::agreement(m, g, h.normal, d0) - 1.0) as f64;
+            }
+            parts.push(log_sigmoid(self.params.beta_lrs * acc));
+        }
+        if !ev.links.is_empty() && nw == 4 {
+            let tau = self.params.tau_comm as f32;
+            let mut l_np = 0.0f64;
+            let mut n = 0usize;
+            for link in &ev.links {
+                let max = link
+                    .cells
+                    .iter()
+                    .map(|c| (0..4).map(|l| w[l] * c[l]).sum::<f32>())
+                    .fold(f32::NEG_INFINITY, f32::max);
+                if !max.is_finite() {
+                    continue;
+                }
+                let t = libm::tanhf((max - alpha) / tau) as f64;
+                l_np += if link.heard { -t } else { t };
+                n += 1;
+            }
+            if n > 0 {
+                parts.push(log_sigmoid(self.params.beta_comm * (l_np - n as f64)));
+            }
+        }
+        match (parts.len(), self.params.combine) {
+            (0, _) => None,
+            (_, Combine::Product) => Some(parts.iter().sum()),
+            (_, Combine::Average) => {
+                let m = parts.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                Some(m + libm::log(parts.iter().map(|p| libm::exp(p - m)).sum::<f64>() / parts.len() as f64))
+            }
+        }
+    }
+
+    /// One step of Eq. 5/6 with window k's evidence; returns the new estimate.
+    pub fn update(&mut self, ev: &Evidence) -> Estimate {
+        if ev.hits.is_empty() && (ev.links.is_empty() || self.n_weights < 4) {
+            self.last = Estimate { updated: false, ..self.last };
+            return self.last;
+        }
+        // Transition: a Gaussian random walk, projected back onto the simplex and α's range.
+        let (nw, sum, p) = (self.n_weights, self.weight_sum, self.params);
+        for x in &mut self.particles {
+            for v in x.iter_mut().take(nw) {
+                *v = (*v + self.rng.gaussian(0.0, p.step_w)).abs();
+            }
+            let s: f64 = x[..nw].iter().sum();
+            if s > 1e-12 {
+                for v in x.iter_mut().take(nw) {
+                    *v *= sum / s;
+                }
+            } else {
+                x[..nw].fill(1.0);
+            }
+            x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, p.step_alpha)).clamp(-p.alpha_limit, p.alpha_limit);
+        }
+        for i in 0..self.particles.len() {
+            if let Some(ll) = self.log_likelihood(&self.particles[i], ev) {
+                self.log_w[i] += ll;
+            }
+        }
+        let max = self.log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        for v in &mut self.log_w {
+            *v -= max;
+        }
+        let est = self.estimate(true);
+        if est.ess < 0.5 * self.particles.len() as f64 {
+            self.resample();
+        }
+        self.last = est;
+        est
+    }
+
+    fn normalised_weights(&self) -> Vec<f64> {
+        let w: Vec<f64> = self.log_w.iter().map(|&l| libm::exp(l)).collect();
+        let s: f64 = w.iter().sum();
+        w.into_iter().map(|v| v / s).collect()
+    }
+
+    fn estimate(&self, updated: bool) -> Estimate {
+        let w = self.normalised_weights();
+        let mut mean = [0.0; 5];
+        for (x, &wi) in self.particles.iter().zip(&w) {
+            for d in 0..5 {
+                mean[d] += wi * x[d];
+            }
+        }
+        let mut std = [0.0; 5];
+        for (x, &wi) in self.particles.iter().zip(&w) {
+            for d in 0..5 {
+                std[d] += wi * (x[d] - mean[d]).powi(2);
+            }
+        }
+        for v in &mut std {
+            *v = v.sqrt();
+        }
+        let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
+        // Highest posterior density among the particles (kernel density estimate).
+        let h =
+            [self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_alpha];
+        let mut best = (f64::NEG_INFINITY, 0usize);
+        for (i, xi) in self.particles.iter().enumerate() {
+            let mut dens = 0.0;
+            for (xj, &wj) in self.particles.iter().zip(&w) {
+                let mut q = 0.0;
+                for d in 0..5 {
+                    if d < self.n_weights || d == ALPHA {
+                        q += ((xi[d] - xj[d]) / h[d]).powi(2);
+                    }
+                }
+                dens += wj * libm::exp(-0.5 * q);
+            }
+            if dens > best.0 {
+                best = (dens, i);
+            }
+        }
+        Estimate { map: self.particles[best.1], mean, std, ess, updated }
+    }
+
+    /// Systematic resampling.
+    fn resample(&mut self) {
+        let w = self.normalised_weights();
+        let n = self.particles.len();
+        let step = 1.0 / n as f64;
+        let mut u = self.rng.uniform() * step;
+        let mut c = w[0];
+        let mut i = 0;
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            while u > c && i + 1 < n {
+                i += 1;
+                c += w[i];
+            }
+            out.push(self.particles[i]);
+            u += step;
+        }
+        self.particles = out;
+        self.log_w.iter_mut().for_each(|v| *v = 0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dominated_link_cells_are_pruned() {
+        // Signed terms: po +, pm −, co +, cm −. The second cell is worse in every term.
+        let e = LinkEvidence::new(false, vec![[1.0, 0.0, 1.0, 0.0], [0.5, 0.5, 0.5, 0.5], [0.0, 0.0, 2.0, 0.0]]);
+        assert_eq!(e.cells, vec![[1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 2.0, 0.0]]);
+        let dup = LinkEvidence::new(true, vec![[1.0; 4], [1.0; 4]]);
+        assert_eq!(dup.cells.len(), 1);
+    }
+
+    #[test]
+    fn without_evidence_the_posterior_is_carried_over() {
+        let mut f = WeightFilter::new(FilterParams::default(), 4, 1);
+        let before = f.last();
+        let after = f.update(&Evidence::default());
+        assert!(!after.updated);
+        assert_eq!(before.map, after.map);
+    }
+}

@@ -1,0 +1,138 @@
+//! The engine's core behaviour, natively and in the browser (wasm-bindgen-test in headless
+//! Chromium runs this file too): every method maps a scanned corridor, scrubbing back gives the
+//! state of an engine that stopped there, and the same logs and seed give the same bits.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::{Sources, block_drill, corridor_drill};
+use rescuemap::engine::{CellClass, Engine, EngineConfig, FusedMap, Method, Snapshot, build_windows};
+
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
+
+/// Prints natively and to the browser console (which the test runner shows).
+macro_rules! say {
+    ($($t:tt)*) => {{
+        #[cfg(target_arch = "wasm32")]
+        wasm_bindgen_test::console_log!($($t)*);
+        #[cfg(not(target_arch = "wasm32"))]
+        println!($($t)*);
+    }};
+}
+
+fn run(drill: &rescuemap::drill::Drill, method: Method, seed: u64) -> Engine {
+    let mut config = EngineConfig::for_drill(drill, method).unwrap();
+    config.seed = seed;
+    Engine::run(drill, config).unwrap().0
+}
+
+/// Share of cells with centres in [x0, x1] × [y0, y1] that have class `class`.
+fn share(map: &FusedMap, x: [f64; 2], y: [f64; 2], class: CellClass) -> f64 {
+    let g = map.grid;
+    let (mut n, mut hit) = (0, 0);
+    for i in 0..g.len() {
+        let (cx, cy) = g.coords(i);
+        let c = g.world_from_cell(cx, cy);
+        if c[0] >= x[0] && c[0] <= x[1] && c[1] >= y[0] && c[1] <= y[1] {
+            n += 1;
+            hit += (map.after[i] == class) as usize;
+        }
+    }
+    hit as f64 / n as f64
+}
+
+#[test]
+fn every_method_maps_the_scanned_corridor() {
+    // GPS error 0.5 m, so even the LRS-free method's trajectory band (±3σ) stays inside the 6 m
+    // corridor. Checked, away from the ends of the walk (x ∈ [8, 32]): the corridor's middle
+    // 2 m (y ∈ [2, 4]) at least 95 % movable, and the first 2 m into each wall at least 90 %
+    // obstacle. The 10 % allows for the occupancy-grid baseline, whose beams at grazing
+    // incidence run inside the first wall row when the pose is off by a few decimetres and
+    // clear it (the Eq. 1 layers outweigh those labels, the log-odds update does not).
+    let (drill, _) = corridor_drill(0.5, 11);
+    let mut failures = Vec::new();
+    for method in Method::ALL {
+        let engine = run(&drill, method, 1);
+        let snap = engine.snapshot(engine.len() - 1).unwrap();
+        let corridor = share(&snap.map, [8.0, 32.0], [2.0, 4.0], CellClass::Movable);
+        let south = share(&snap.map, [8.0, 32.0], [-2.0, -0.5], CellClass::Obstacle);
+        let north = share(&snap.map, [8.0, 32.0], [6.5, 8.0], CellClass::Obstacle);
+        say!("{method}: corridor movable {corridor:.3}, south wall {south:.3}, north wall {north:.3}");
+        if corridor < 0.95 || south < 0.9 || north < 0.9 {
+            failures.push(method);
+        }
+    }
+    assert!(failures.is_empty(), "methods that missed the corridor: {failures:?}");
+}
+
+fn same(a: &Snapshot, b: &Snapshot) -> bool {
+    a.layers == b.layers && a.map == b.map && a.record == b.record
+}
+
+#[test]
+fn scrubbing_back_equals_an_engine_that_stopped_there() {
+    // 100 windows of the block site; checkpoints every 16 windows, so the windows checked sit
+    // on a checkpoint (0, 32), just after one (17), just before one (47) and in between (70).
+    let drill = block_drill(6, 100.0, Sources::clean(), 9).drill;
+    for method in [Method::Adaptive, Method::Previous] {
+        let config = EngineConfig::for_drill(&drill, method).unwrap();
+        let windows = build_windows(&drill, &config.window).unwrap();
+        let mut full = Engine::new(config.clone());
+        for w in &windows.windows {
+            full.ingest(&drill, w);
+        }
+        for k in [0usize, 17, 32, 47, 70] {
+            let mut short = Engine::new(config.clone());
+            for w in &windows.windows[..=k] {
+                short.ingest(&drill, w);
+            }
+            let a = full.snapshot(k).unwrap();
+            let b = short.snapshot(k).unwrap();
+            assert!(same(&a, &b), "{method}: window {k} differs after scrubbing back");
+        }
+        assert!(full.snapshot(windows.windows.len()).is_none());
+    }
+}
+
+#[test]
+fn the_same_logs_and_seed_give_the_same_bits() {
+    let drill = block_drill(6, 60.0, Sources::clean(), 4).drill;
+    let a = run(&drill, Method::Adaptive, 7);
+    let b = run(&drill, Method::Adaptive, 7);
+    let c = run(&drill, Method::Adaptive, 8);
+    let last = a.len() - 1;
+    assert!(same(&a.snapshot(last).unwrap(), &b.snapshot(last).unwrap()));
+    assert_eq!(a.records(), b.records());
+    // Another seed draws other particles, so the weight estimates differ.
+    assert_ne!(a.records()[last].outdoor.map, c.records()[last].outdoor.map);
+    let h = fingerprint(&a.snapshot(last).unwrap());
+    say!("map fingerprint {h:016x}");
+}
+
+/// FNV-1a over the map classes and the weights' bits, printed so runs on different platforms
+/// can be compared by eye.
+fn fingerprint(s: &Snapshot) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |b: u8| {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    };
+    for c in &s.map.after {
+        eat(*c as u8);
+    }
+    for v in [
+        s.record.weights.w_po,
+        s.record.weights.w_pm,
+        s.record.weights.w_co,
+        s.record.weights.w_cm,
+        s.record.weights.alpha,
+    ] {
+        for b in v.to_bits().to_le_bytes() {
+            eat(b);
+        }
+    }
+    h
+}
