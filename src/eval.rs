@@ -9,8 +9,11 @@
 //! - The trivial map that calls every cell an obstacle, whose CRR is the obstacle share of the
 //!   site, so that no figure hides behind a site that is mostly buildings.
 
-use crate::drill::Truth;
-use crate::engine::{CellClass, GridSpec};
+use crate::drill::{Drill, Truth};
+use crate::engine::{
+    CellClass, Engine, EngineConfig, EngineError, Estimate, GridSpec, IndoorWeightSet, Method, WeightSet,
+};
+use serde::Serialize;
 
 /// The true class of every cell (at its centre).
 pub fn truth_classes(grid: &GridSpec, truth: &Truth) -> Vec<CellClass> {
@@ -84,6 +87,134 @@ pub fn path_recognition(grid: &GridSpec, map: &[CellClass], truth: &Truth, rule:
     ok as f64 / truth.paths.len() as f64
 }
 
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    #[error("the drill has no ground truth (truth.geojson), so there is nothing to score against")]
+    NoTruth,
+    #[error("the evaluation step must be a positive number of seconds, got {0}")]
+    BadStep(f64),
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+}
+
+/// The scores of one map at one moment.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EvalPoint {
+    pub t_s: f64,
+    pub window: usize,
+    /// CRR after surface anti-aliasing (the map shown).
+    pub crr: f64,
+    /// CRR before anti-aliasing.
+    pub crr_before: f64,
+    pub path_recognition: f64,
+}
+
+/// One method's scores over time and its final weights.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MethodCurve {
+    pub method: Method,
+    pub points: Vec<EvalPoint>,
+    pub final_weights: WeightSet,
+    pub final_indoor_weights: IndoorWeightSet,
+    /// The filter's last estimates (normalised weights; meaningful for `adaptive`).
+    pub final_outdoor: Estimate,
+    pub final_indoor: Estimate,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EvalReport {
+    pub drill: String,
+    pub seed: u64,
+    pub cells: usize,
+    pub paths: usize,
+    /// CRR of the map that calls every cell an obstacle.
+    pub all_obstacle_crr: f64,
+    pub methods: Vec<MethodCurve>,
+}
+
+/// The windows after which to score: every `every_s` seconds and the last window.
+pub fn eval_windows(n_windows: usize, window_s: f64, every_s: f64) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut t = every_s;
+    while n_windows > 0 {
+        let k = ((t / window_s).round() as usize).saturating_sub(1);
+        if k + 1 >= n_windows {
+            break;
+        }
+        if out.last() != Some(&k) {
+            out.push(k);
+        }
+        t += every_s;
+    }
+    if n_windows > 0 {
+        // A mark one window before the end is the end (the last window holds only the
+        // measurements stamped exactly at the drill's final second).
+        if out.last() == Some(&(n_windows - 2)) {
+            out.pop();
+        }
+        out.push(n_windows - 1);
+    }
+    out
+}
+
+/// Runs each method over the drill and scores its map every `every_s` seconds.
+pub fn evaluate(drill: &Drill, methods: &[Method], every_s: f64, seed: u64) -> Result<EvalReport, EvalError> {
+    let truth = drill.truth.as_ref().ok_or(EvalError::NoTruth)?;
+    if !(every_s.is_finite() && every_s > 0.0) {
+        return Err(EvalError::BadStep(every_s));
+    }
+    let rule = PathRule::default();
+    let mut curves = Vec::new();
+    let mut cells = 0;
+    let mut trivial = 0.0;
+    for &method in methods {
+        let mut config = EngineConfig::for_drill(drill, method)?;
+        config.seed = seed;
+        let windows = crate::engine::build_windows(drill, &config.window).map_err(EngineError::from)?;
+        let grid = config.grid;
+        let t = truth_classes(&grid, truth);
+        cells = grid.len();
+        trivial = all_obstacle_crr(&t);
+        let marks = eval_windows(windows.windows.len(), config.window.window_s, every_s);
+        let mut engine = Engine::new(config);
+        let mut points = Vec::new();
+        let mut next = marks.iter().peekable();
+        for w in &windows.windows {
+            engine.ingest(drill, w);
+            let k = engine.len() - 1;
+            if next.peek() == Some(&&k) {
+                next.next();
+                if let Some(s) = engine.snapshot(k) {
+                    points.push(EvalPoint {
+                        t_s: w.t1_s,
+                        window: k,
+                        crr: crr(&s.map.after, &t),
+                        crr_before: crr(&s.map.before, &t),
+                        path_recognition: path_recognition(&grid, &s.map.after, truth, &rule),
+                    });
+                }
+            }
+        }
+        let last = engine.records().last().cloned().unwrap_or_default();
+        curves.push(MethodCurve {
+            method,
+            points,
+            final_weights: last.weights,
+            final_indoor_weights: last.indoor_weights,
+            final_outdoor: last.outdoor,
+            final_indoor: last.indoor,
+        });
+    }
+    Ok(EvalReport {
+        drill: drill.config.name.clone(),
+        seed,
+        cells,
+        paths: truth.paths.len(),
+        all_obstacle_crr: trivial,
+        methods: curves,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,5 +239,13 @@ mod tests {
         m[grid.index(6, 7)] = CellClass::Obstacle;
         assert_eq!(path_recognition(&grid, &m, &truth, &rule), 0.0);
         assert_eq!(crr(&m, &t), 0.97);
+    }
+
+    #[test]
+    fn evaluation_marks_every_step_and_the_end() {
+        // 600 windows of 1 s scored every 100 s: after windows 99, 199, ..., 499 and the last.
+        assert_eq!(eval_windows(600, 1.0, 100.0), vec![99, 199, 299, 399, 499, 599]);
+        assert_eq!(eval_windows(5, 1.0, 100.0), vec![4]);
+        assert!(eval_windows(0, 1.0, 10.0).is_empty());
     }
 }

@@ -10,9 +10,14 @@
 pub mod drill;
 pub mod engine;
 pub mod eval;
+pub mod export;
 pub mod formats;
 pub mod rng;
 pub mod sim;
 
 #[cfg(feature = "app")]
 pub mod app;
+
+/// The command line's file access and commands (native only).
+#[cfg(not(target_arch = "wasm32"))]
+pub mod cli;

@@ -1,1 +1,119 @@
-fn main() {}
+//! The `rescuemap` command: the viewer (`view`) and the headless tools (simulate, pack, fuse,
+//! eval, info) over the same engine.
+
+use clap::{Parser, Subcommand};
+use rescuemap::cli::commands;
+use rescuemap::engine::Method;
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "rescuemap",
+    version,
+    about = "Indoor/outdoor map of an emergency site from a response team's sensor logs"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Open the map viewer in a window, optionally on a drill (folder, zip, .rmap or log).
+    View { drill: Option<PathBuf> },
+    /// Simulate a scenario and write the drill folder.
+    Simulate {
+        scenario: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Override the scenario's duration (seconds).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Override the LRS scan rate (scans per second).
+        #[arg(long)]
+        scan_hz: Option<f64>,
+    },
+    /// Write a drill as one compact .rmap bundle.
+    Pack {
+        drill: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Fuse a drill and export the map (ROS map_server PGM + YAML, and PNG).
+    Fuse {
+        drill: PathBuf,
+        #[arg(long, default_value = "adaptive", value_parser = parse_method)]
+        method: Method,
+        /// Map at this time (seconds from the start); default the end.
+        #[arg(long)]
+        until: Option<f64>,
+        #[arg(long)]
+        map_out: PathBuf,
+        /// Also print the final weights and the weights of every window as JSON.
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Score every method against the drill's ground truth over time.
+    Eval {
+        drill: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// Seconds between scores.
+        #[arg(long, default_value_t = 50.0)]
+        every: f64,
+        #[arg(long, default_value = "adaptive,empirical,previous,logodds", value_delimiter = ',', value_parser = parse_method)]
+        methods: Vec<Method>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Summarise a drill.
+    Info { drill: PathBuf },
+}
+
+fn parse_method(s: &str) -> Result<Method, String> {
+    Method::parse(s).ok_or_else(|| {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        format!("unknown method {s:?}; one of {}", names.join(", "))
+    })
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::View { drill } => view(drill),
+        Command::Simulate { scenario, out, seed, duration, scan_hz } => {
+            commands::simulate(&scenario, &out, seed, duration, scan_hz)
+        }
+        Command::Pack { drill, out } => commands::pack(&drill, &out),
+        Command::Fuse { drill, method, until, map_out, json, seed } => {
+            commands::fuse(&drill, method, until, &map_out, json, seed)
+        }
+        Command::Eval { drill, json, every, methods, seed } => commands::eval(&drill, &methods, every, json, seed),
+        Command::Info { drill } => commands::info(&drill),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(feature = "app")]
+fn view(drill: Option<PathBuf>) -> anyhow::Result<()> {
+    let initial = match drill {
+        Some(path) => Some((path.display().to_string(), commands::load(&path)?)),
+        None => None,
+    };
+    rescuemap::app::run_native(initial).map_err(|e| anyhow::anyhow!(e))
+}
+
+#[cfg(not(feature = "app"))]
+fn view(_drill: Option<PathBuf>) -> anyhow::Result<()> {
+    anyhow::bail!("this build of rescuemap has no viewer (built without the `app` feature)")
+}

@@ -99,7 +99,7 @@ fn a_displaced_scan_is_placed_back_within_one_cell() {
     let snap = engine.snapshot(engine.len() - 1).unwrap();
     let field = snap.map.boundary_field();
     let config = engine.config();
-    let params = surface::SurfaceParams { threshold: 0.0, ..config.surface };
+    let params = surface::SurfaceParams { threshold: 0.0, min_margin: f64::NEG_INFINITY, ..config.surface };
     // Every 7th scan that sees a corner, displaced by (1.4, −1.1) m from its true position: the search must bring
     // each back within one cell (1 m) of the truth.
     let offset = [1.4, -1.1];
@@ -137,4 +137,30 @@ fn normal_spread(normals: &[normals::HitNormal]) -> f64 {
     }
     let (tr, det) = (xx + yy, xx * yy - xy * xy);
     tr / 2.0 - ((tr * tr / 4.0) - det).max(0.0).sqrt()
+}
+
+#[test]
+fn an_indoor_walk_fills_the_indoor_layers_and_is_mapped_indoors() {
+    // The corridor walked indoors with PDR (error 0.2 m): every label goes to H~, the cells it
+    // touches are flagged indoor, and the corridor and walls come out as in the outdoor case.
+    let (mut drill, _) = common::corridor_drill(0.2, 3);
+    for f in &mut drill.fixes {
+        f.indoor = true;
+    }
+    drill.config.pdr_sigma_m = 0.2;
+    let (engine, windows) = Engine::run(&drill, EngineConfig::for_drill(&drill, Method::Adaptive).unwrap()).unwrap();
+    // The straight walk is one PDR line, and its σ stays near σ_pdr (within 2x).
+    assert_eq!(windows.pdr_lines[0].len(), 1, "{:?}", windows.pdr_lines[0]);
+    assert!(windows.pdr_lines[0][0].sigma_m < 0.4);
+    let snap = engine.snapshot(engine.len() - 1).unwrap();
+    let sum = |l: Layer| snap.layers.get(l).iter().map(|&v| v as f64).sum::<f64>();
+    assert_eq!(sum(Layer::Po) + sum(Layer::Pm), 0.0);
+    assert!(sum(Layer::InPo) > 0.0 && sum(Layer::InPm) > 0.0);
+    let g = snap.map.grid;
+    let mid = g.index_at([20.0, 3.0]).unwrap();
+    let wall = g.index_at([20.0, -1.5]).unwrap();
+    assert!(snap.map.indoor[mid] && snap.map.indoor[wall]);
+    assert_eq!(snap.map.after[mid], rescuemap::engine::CellClass::Movable);
+    assert_eq!(snap.map.after[wall], rescuemap::engine::CellClass::Obstacle);
+    println!("indoor weights {:?}", snap.record.indoor_weights);
 }

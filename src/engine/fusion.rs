@@ -10,6 +10,9 @@ use super::grid::GridSpec;
 use super::layers::{Layer, LayerSet};
 use serde::{Deserialize, Serialize};
 
+/// How far from a boundary of the map before anti-aliasing placed scans may change a cell.
+pub const SURFACE_BAND_CELLS: usize = 2;
+
 /// W^k of Section IV-C, applying to the layers H as stored (likelihood units).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
 pub struct WeightSet {
@@ -86,7 +89,7 @@ impl FusedMap {
             })
             .collect();
         let after = match surface {
-            Some((hit, free)) => apply_surface(&before, hit, free),
+            Some((hit, free)) => apply_surface(&layers.grid, &before, hit, free, SURFACE_BAND_CELLS),
             None => before.clone(),
         };
         FusedMap {
@@ -121,16 +124,20 @@ impl FusedMap {
     }
 }
 
-/// A cell seen by placed scans takes their verdict: obstacle if at least as many placed scans
-/// ended in it as saw through it, movable otherwise.
-pub fn apply_surface(before: &[CellClass], hit: &[u32], free: &[u32]) -> Vec<CellClass> {
+/// Within `band` cells of a class boundary of the map before anti-aliasing, a cell seen by
+/// placed scans takes their verdict: obstacle if at least as many placed scans ended in it as
+/// saw through it, movable otherwise. Farther from a boundary the fused evidence stands: blur
+/// is a boundary's problem, and a scan placed wrongly must not carve a building or wall a
+/// street.
+pub fn apply_surface(grid: &GridSpec, before: &[CellClass], hit: &[u32], free: &[u32], band: usize) -> Vec<CellClass> {
+    let near = boundary_band(grid, before, band);
     before
         .iter()
         .enumerate()
         .map(|(i, &c)| {
             let h = hit.get(i).copied().unwrap_or(0);
             let f = free.get(i).copied().unwrap_or(0);
-            if h == 0 && f == 0 {
+            if !near[i] || (h == 0 && f == 0) {
                 c
             } else if h >= f {
                 CellClass::Obstacle
@@ -139,4 +146,31 @@ pub fn apply_surface(before: &[CellClass], hit: &[u32], free: &[u32]) -> Vec<Cel
             }
         })
         .collect()
+}
+
+/// Cells within `r` cells (Chebyshev) of a cell of the other class.
+pub fn boundary_band(grid: &GridSpec, classes: &[CellClass], r: usize) -> Vec<bool> {
+    let (w, h) = (grid.width, grid.height);
+    // Rows, then columns: a cell is near a boundary when its (2r+1)² box holds both classes,
+    // i.e. when the box's minimum and maximum differ (separable min/max filters).
+    let v: Vec<u8> = classes.iter().map(|&c| c as u8).collect();
+    let filter = |src: &[u8], horizontal: bool, take_max: bool| -> Vec<u8> {
+        let mut out = vec![0u8; src.len()];
+        for y in 0..h {
+            for x in 0..w {
+                let (c, len) = if horizontal { (x, w) } else { (y, h) };
+                let (lo, hi) = (c.saturating_sub(r), (c + r).min(len - 1));
+                let mut acc = if take_max { 0 } else { 1 };
+                for k in lo..=hi {
+                    let i = if horizontal { y * w + k } else { k * w + x };
+                    acc = if take_max { acc.max(src[i]) } else { acc.min(src[i]) };
+                }
+                out[y * w + x] = acc;
+            }
+        }
+        out
+    };
+    let max = filter(&filter(&v, true, true), false, true);
+    let min = filter(&filter(&v, true, false), false, false);
+    max.iter().zip(&min).map(|(a, b)| a != b).collect()
 }

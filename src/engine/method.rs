@@ -3,9 +3,9 @@
 //! - `adaptive`: the paper's method, weights estimated online (Eq. 5, 6), with anti-aliasing.
 //! - `empirical`: Section V-B-2's fixed weights, w_p:o = w_p:m = w_c:m = 1 and a smaller w_c:o.
 //!   The paper derives w_c:o from "average likelihood values and the standard deviation of GPS
-//!   errors" without giving the formula; we use w_c:o = ½ · mean H_c:m / mean H_c:o (capped at
-//!   1; ½ while either layer is empty), which makes the comm obstacle evidence count half as
-//!   much as the comm movable evidence on average, and α = 0.
+//!   errors" without giving the formula; we use w_c:o = ½ · min(1, mean H_c:m / mean H_c:o)
+//!   (½ while either layer is empty): at most half the other weights, as the paper asks, and
+//!   less where failed links outnumber heard ones; α = 0.
 //! - `previous`: the earlier GPS + WiFi method the paper compares with: trajectories and
 //!   communication logs only, no LRS and no indoor PDR, with the empirical weights.
 //! - `logodds`: the standard occupancy-grid update of robotics mapping on the same rays: each
@@ -19,6 +19,7 @@ use super::likelihood::LabelRules;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
 pub enum Method {
     #[default]
     Adaptive,
@@ -106,7 +107,7 @@ impl Method {
             ),
             _ => {
                 let (co, cm) = (imp.totals[Layer::Co.index()] as f64, imp.totals[Layer::Cm.index()] as f64);
-                let w_co = if co > 0.0 && cm > 0.0 { (0.5 * cm / co).min(1.0) } else { 0.5 };
+                let w_co = if co > 0.0 && cm > 0.0 { 0.5 * (cm / co).min(1.0) } else { 0.5 };
                 let w_po = if self == Method::Previous { 0.0 } else { 1.0 };
                 (
                     WeightSet { w_po, w_pm: 1.0, w_co, w_cm: 1.0, alpha: 0.0 },

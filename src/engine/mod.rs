@@ -52,6 +52,9 @@ pub enum EngineError {
     BadParameter(&'static str, f64),
 }
 
+/// Bytes of label-count checkpoints a drill may keep (see [`EngineConfig::for_drill`]).
+pub const CHECKPOINT_BUDGET: usize = 48 << 20;
+
 /// Everything the engine needs to know, with the paper's defaults taken from the drill.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EngineConfig {
@@ -86,6 +89,12 @@ impl EngineConfig {
             }
         }
         let grid = GridSpec::covering(drill.bounds(), c.cell_m)?;
+        // Checkpoints of the label counts cost about eight channels of u32 per cell; space them
+        // so that they stay within CHECKPOINT_BUDGET for the whole drill (replaying a few dozen
+        // sparse deltas is cheap next to the convolution a snapshot needs anyway).
+        let windows = (drill.duration_s().max(0.0) / c.window_s).floor() + 1.0;
+        let per_checkpoint = (grid.len() * 8 * 4) as f64;
+        let checkpoint_every = ((windows * per_checkpoint / CHECKPOINT_BUDGET as f64).ceil() as usize).clamp(16, 4096);
         let window = WindowParams::for_drill(drill);
         let indoor_filter = FilterParams { particles: 64, ..FilterParams::default() };
         Ok(EngineConfig {
@@ -100,7 +109,7 @@ impl EngineConfig {
             filter: FilterParams::default(),
             indoor_filter,
             surface: SurfaceParams::default(),
-            checkpoint_every: 16,
+            checkpoint_every,
             seed: 1,
         })
     }

@@ -92,7 +92,7 @@ mod tests {
         let normals = scan_normals(&scan, 0.0, &lrs, 1000);
         assert_eq!(normals.len(), n - 2);
         for h in &normals {
-            assert!((h.normal[0] + 1.0).abs() < 1e-9 && h.normal[1].abs() < 1e-9, "{h:?}");
+            assert!((h.normal[0] + 1.0).abs() < 1e-6 && h.normal[1].abs() < 1e-5, "{h:?}"); // ranges are f32
             assert!((h.rel[0] - 4.0).abs() < 1e-5);
         }
         assert_eq!(scan_normals(&scan, 0.0, &lrs, 10).len(), 10);

@@ -33,6 +33,10 @@ pub struct SurfaceParams {
     pub threshold: f64,
     /// β of P(L | W, q), per hit.
     pub beta: f64,
+    /// Poses farther than this from the best are its rivals…
+    pub ambiguity_m: f64,
+    /// …and the best must beat them all by this much log posterior to be applied.
+    pub min_margin: f64,
     pub d0_m: f64,
 }
 
@@ -47,6 +51,8 @@ impl Default for SurfaceParams {
             heading_sigma_rad: 5f64.to_radians(),
             threshold: 0.6,
             beta: 0.5,
+            ambiguity_m: 1.5,
+            min_margin: 3.0,
             d0_m: 1.0,
         }
     }
@@ -121,13 +127,14 @@ pub fn place_scan(
         (-n..=n).map(|i| i as f64 * step).collect()
     };
     let mut best = ([0.0, 0.0], 0.0, score([0.0, 0.0], 0.0));
-    let better = |a: (f64, f64), b: (f64, f64)| a.0 > b.0;
     let coarse_step = params.coarse_step_m.min(max_shift);
+    let mut coarse = Vec::new();
     for &dx in &steps(max_shift, coarse_step) {
         for &dy in &steps(max_shift, coarse_step) {
             for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
                 let s = score([dx, dy], dt);
-                if better(s, best.2) {
+                coarse.push(([dx, dy], s.0));
+                if s.0 > best.2.0 {
                     best = ([dx, dy], dt, s);
                 }
             }
@@ -141,14 +148,22 @@ pub fn place_scan(
                 let shift = [centre.0[0] + i as f64 * fine, centre.0[1] + j as f64 * fine];
                 let turn = centre.1 + t as f64 * fine_turn;
                 let s = score(shift, turn);
-                if better(s, best.2) {
+                if s.0 > best.2.0 {
                     best = (shift, turn, s);
                 }
             }
         }
     }
-    let (shift, turn, (_, agreement)) = best;
-    (agreement >= params.threshold).then_some((shift, turn, agreement))
+    let (shift, turn, (log_post, agreement)) = best;
+    // A pose is only trusted when it is clearly better than every pose well away from it: a
+    // straight wall, or two similar walls, fit many poses equally and say nothing about which.
+    let rival = coarse
+        .iter()
+        .filter(|(s, _)| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m)
+        .map(|&(_, lp)| lp)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let margin = log_post - rival;
+    (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement))
 }
 
 /// Votes of one placed scan: "hit" where each beam ends, "free" up to one cell before it

@@ -1,0 +1,109 @@
+//! Reads a drill from a path on disk — a drill folder, a `.zip`, a `.rmap` bundle or a single
+//! CARMEN/GPX/NMEA file — into in-memory files and hands them to [`formats::load_files`], the
+//! same entry point the browser's file drop uses.
+//!
+//! Sizes are checked from file metadata before anything is read, so an oversized drill is
+//! refused without filling memory first.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+
+use crate::formats::{self, Limits, Loaded};
+
+/// Folders deeper than this inside a drill folder are not walked (a drill has `gps/` at most;
+/// the bound also stops symbolic-link cycles).
+const MAX_DEPTH: usize = 8;
+
+/// Every regular file under `dir`, as (path relative to `dir` with `/` separators, absolute
+/// path), sorted so that loading is reproducible.
+fn files_under(dir: &Path) -> anyhow::Result<Vec<(String, PathBuf)>> {
+    let mut out = Vec::new();
+    let mut stack = vec![(dir.to_path_buf(), String::new(), 0usize)];
+    while let Some((here, rel, depth)) = stack.pop() {
+        let entries = std::fs::read_dir(&here).with_context(|| format!("cannot list {}", here.display()))?;
+        for entry in entries {
+            let entry = entry.with_context(|| format!("cannot list {}", here.display()))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let rel_name = if rel.is_empty() { name } else { format!("{rel}/{name}") };
+            let path = entry.path();
+            let meta = std::fs::metadata(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            if meta.is_dir() {
+                if depth + 1 < MAX_DEPTH {
+                    stack.push((path, rel_name, depth + 1));
+                }
+            } else if meta.is_file() {
+                out.push((rel_name, path));
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+fn check_size(total: u64, what: &Path, limits: &Limits) -> anyhow::Result<()> {
+    if total > limits.max_total_bytes {
+        bail!(
+            "{}: {} bytes is more than the limit of {} bytes; split the drill or raise the limit",
+            what.display(),
+            total,
+            limits.max_total_bytes
+        );
+    }
+    Ok(())
+}
+
+/// The in-memory files of a path: a folder's files (named relative to it), or one file (named
+/// by its file name).
+pub fn read_path_files(path: &Path, limits: &Limits) -> anyhow::Result<Vec<(String, Vec<u8>)>> {
+    let meta = std::fs::metadata(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let listed = if meta.is_dir() {
+        files_under(path)?
+    } else {
+        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        vec![(name, path.to_path_buf())]
+    };
+    let mut total = 0u64;
+    for (_, p) in &listed {
+        total += std::fs::metadata(p).map(|m| m.len()).with_context(|| format!("cannot read {}", p.display()))?;
+    }
+    check_size(total, path, limits)?;
+    listed
+        .into_iter()
+        .map(|(name, p)| Ok((name, std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))?)))
+        .collect()
+}
+
+/// Reads the drill at `path`.
+pub fn read_drill_path(path: &Path, limits: &Limits) -> anyhow::Result<Loaded> {
+    let files = read_path_files(path, limits)?;
+    if files.is_empty() {
+        bail!("{}: the folder is empty: expected drill.json and the drill's tables", path.display());
+    }
+    formats::load_files(files, limits).with_context(|| format!("cannot load the drill {}", path.display()))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_example_folder_and_a_real_log() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let l = read_drill_path(&root.join("sample-logs/example-drill"), &Limits::default()).unwrap();
+        assert_eq!(l.drill.nodes.len(), 3);
+        let intel = root.join("../shared/data/real/intel-corrected.log.gz");
+        if intel.exists() {
+            // 910 FLASER lines in the Intel log (SOURCES.md, and `zcat | grep -c ^FLASER`).
+            assert_eq!(read_drill_path(&intel, &Limits::default()).unwrap().drill.scans.len(), 910);
+        }
+    }
+
+    #[test]
+    fn oversized_input_is_refused_before_reading() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let e = read_drill_path(&root.join("sample-logs/example-drill"), &Limits { max_total_bytes: 100 }).unwrap_err();
+        assert!(e.to_string().contains("more than the limit of 100 bytes"), "{e}");
+    }
+}

@@ -1,0 +1,328 @@
+//! One test per class of bad input: each checks the error kind and that the message names
+//! the file and the line (or byte, or item), and, for rows that can be skipped, that a few
+//! bad rows become a warning while many refuse the file.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::io::Write;
+
+use rescuemap::formats::{self, At, ErrorKind, FormatError, Limits, Loaded, bundle};
+
+const MANIFEST: &str = r#"{ "format": "rescuemap-drill/1", "start": "2026-11-03T09:00:00Z",
+  "nodes": [ { "id": "n01", "lrs": true }, { "id": "n02" } ] }"#;
+
+fn f(name: &str, bytes: impl AsRef<[u8]>) -> (String, Vec<u8>) {
+    (name.to_string(), bytes.as_ref().to_vec())
+}
+
+fn load(files: Vec<(String, Vec<u8>)>) -> Result<Loaded, FormatError> {
+    formats::load_files(files, &Limits::default())
+}
+
+fn with_manifest(name: &str, text: &str) -> Result<Loaded, FormatError> {
+    load(vec![f("drill.json", MANIFEST), f(name, text)])
+}
+
+/// 20 good position rows for n01 and n02, t = 0..19 s; line n of the file is row n − 1.
+fn positions_rows() -> Vec<String> {
+    (0..20).map(|i| format!("{i},n0{},{}.5,2,0", 1 + i % 2, i)).collect()
+}
+
+fn positions_with(replace: &[(usize, &str)]) -> String {
+    let mut rows = positions_rows();
+    for &(line, row) in replace {
+        rows[line - 2] = row.to_string();
+    }
+    format!("t,node,x,y,indoor\n{}\n", rows.join("\n"))
+}
+
+fn assert_error(r: Result<Loaded, FormatError>, kind: ErrorKind, starts: &str) -> FormatError {
+    let e = r.expect_err("expected an error");
+    assert_eq!(e.kind, kind, "{e}");
+    assert!(e.to_string().starts_with(starts), "{e}");
+    e
+}
+
+#[test]
+fn wrong_header_is_refused_at_line_1() {
+    let e = assert_error(
+        with_manifest("positions.csv", "time,node,x,y\n0,n01,1,2\n"),
+        ErrorKind::Header,
+        "positions.csv line 1: wrong header",
+    );
+    assert!(e.message.contains("expected `t,node,x,y,indoor` or `t,node,lat,lon,indoor`"), "{e}");
+}
+
+#[test]
+fn unknown_node_is_skipped_once_and_refused_when_common() {
+    // 1 bad row of 20 (5 %) is skipped with a warning naming line 12.
+    let l = with_manifest("positions.csv", &positions_with(&[(12, "10,n07,1,2,0")])).unwrap();
+    assert_eq!(l.drill.fixes.len(), 19);
+    assert!(
+        l.warnings.iter().any(|w| w.contains("positions.csv: skipped 1 of 20 rows")
+            && w.contains("line 12: column \"node\": unknown node \"n07\"")),
+        "{:?}",
+        l.warnings
+    );
+    // A whole file for an undeclared node is refused, naming its first line.
+    let e = assert_error(
+        with_manifest(
+            "scans.csv",
+            "t,node,yaw_deg,pitch_deg,roll_deg,angle_min_deg,angle_step_deg,ranges\n0,n09,0,0,0,-90,1,1 2\n",
+        ),
+        ErrorKind::UnknownNode,
+        "scans.csv line 2: column \"node\": unknown node \"n09\"",
+    );
+    assert!(e.message.contains("the drill's nodes: n01, n02"));
+    // A GPS file named after an undeclared node.
+    let gpx = include_str!("fuzz-regressions/seeds/n01.gpx");
+    assert_error(
+        load(vec![f("drill.json", MANIFEST), f("gps/n05.gpx", gpx)]),
+        ErrorKind::UnknownNode,
+        "gps/n05.gpx: unknown node \"n05\"",
+    );
+}
+
+#[test]
+fn time_going_backwards_names_both_lines() {
+    // n01 is at t = 10 s on line 12; line 14 puts n01 back at 3 s. n02 rows interleave, so
+    // the check must be per node.
+    let l = with_manifest("positions.csv", &positions_with(&[(14, "3,n01,1,2,0")])).unwrap();
+    let w = l.warnings.join("\n");
+    assert!(w.contains("line 14: time goes backwards for node \"n01\": t = 3 s after t = 10 s on line 12"), "{w}");
+    // In beacons.csv it is the receiver's clock that counts.
+    let text = "t,sender,seq,receiver\n5,n01,0,\n5.001,n01,0,n02\n4,n01,1,n02\n";
+    assert_error(
+        with_manifest("beacons.csv", text),
+        ErrorKind::TimeBackwards,
+        "beacons.csv line 4: time goes backwards for node \"n02\"",
+    );
+}
+
+#[test]
+fn nan_and_infinity_are_refused_as_not_finite() {
+    let e = assert_error(
+        with_manifest("positions.csv", "t,node,x,y,indoor\n0,n01,NaN,2,0\n"),
+        ErrorKind::NotFinite,
+        "positions.csv line 2: column \"x\": expected a finite number, found \"NaN\"",
+    );
+    assert_eq!(e.at, At::Line(2));
+    let scans = "t,node,yaw_deg,pitch_deg,roll_deg,angle_min_deg,angle_step_deg,ranges\n0,n01,0,0,0,-90,1,1 inf 2\n";
+    assert_error(
+        with_manifest("scans.csv", scans),
+        ErrorKind::NotFinite,
+        "scans.csv line 2: column \"ranges\", beam 1: expected a finite number, found \"inf\"",
+    );
+    // 1e39 does not fit an f32 range: also not finite, not silently infinity.
+    let scans = "t,node,yaw_deg,pitch_deg,roll_deg,angle_min_deg,angle_step_deg,ranges\n0,n01,0,0,0,-90,1,1e39\n";
+    assert_error(
+        with_manifest("scans.csv", scans),
+        ErrorKind::NotFinite,
+        "scans.csv line 2: column \"ranges\", beam 0",
+    );
+}
+
+#[test]
+fn text_where_a_number_belongs() {
+    // The issue's own example message, for a file where the bad row is one too many (1 of 11
+    // rows is 9 %, so it needs a second bad row to pass 10 %).
+    let mut rows: Vec<String> = (0..11).map(|i| format!("{i},n01,{i},2,0")).collect();
+    rows[10] = "10,n01,abc,2,0".to_string();
+    rows[3] = "3,n01,3,two,0".to_string();
+    let text = format!("t,node,x,y,indoor\n{}\n", rows.join("\n"));
+    let e = assert_error(
+        with_manifest("positions.csv", &text),
+        ErrorKind::NotANumber,
+        "positions.csv line 5: column \"y\": expected a number, found \"two\"",
+    );
+    assert!(e.message.contains("2 of 11 rows are bad"), "{e}");
+    let l = with_manifest("positions.csv", &positions_with(&[(12, "10,n01,abc,2,0")])).unwrap();
+    assert!(l.warnings[0].contains("line 12: column \"x\": expected a number, found \"abc\""), "{:?}", l.warnings);
+    // And in the manifest, with serde_json's line.
+    let m = "{\"format\": \"rescuemap-drill/1\",\n\"nodes\": [],\n\"cell_m\": \"one\"}";
+    assert_error(
+        load(vec![f("drill.json", m)]),
+        ErrorKind::BadValue,
+        "drill.json line 3: invalid type: string \"one\", expected f64",
+    );
+}
+
+#[test]
+fn truncated_files_are_named_as_truncated() {
+    // A CSV cut in its last line: that row is skipped (1 of 20) and the warning says why.
+    let text = positions_with(&[]);
+    let cut = &text[..text.len() - 6];
+    let l = with_manifest("positions.csv", cut).unwrap();
+    assert!(l.warnings[0].contains("line 21: the line is cut short (is the file truncated?)"), "{:?}", l.warnings);
+    // A zip missing its end: refused.
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    w.start_file("d/drill.json", zip::write::SimpleFileOptions::default()).unwrap();
+    w.write_all(MANIFEST.as_bytes()).unwrap();
+    let z = w.finish().unwrap().into_inner();
+    assert_error(
+        load(vec![f("d.zip", &z[..z.len() - 30])]),
+        ErrorKind::Truncated,
+        "d.zip: the zip archive is truncated or damaged",
+    );
+    // A bundle cut short: the byte offset where the data ends.
+    let b = bundle::write(&load(vec![f("drill.json", MANIFEST)]).unwrap().drill);
+    let e = assert_error(load(vec![f("d.rmap", &b[..b.len() - 4])]), ErrorKind::Truncated, "d.rmap byte ");
+    assert!(matches!(e.at, At::Byte(n) if n as usize <= b.len() - 4), "{e}");
+    // A gzip cut short keeps what decompressed, with a warning; the cut line is skipped.
+    let log: String = (0..50).map(|i| format!("ODOM {i} 0 0 0 0 0 {i}.5 host {i}.5\n")).collect();
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(log.as_bytes()).unwrap();
+    let gz = gz.finish().unwrap();
+    let l = load(vec![f("walk.log.gz", &gz[..gz.len() * 3 / 4])]).unwrap();
+    assert!(
+        l.warnings.iter().any(|w| w.starts_with("walk.log.gz: the compressed file is truncated or damaged")),
+        "{:?}",
+        l.warnings
+    );
+    assert!(!l.drill.fixes.is_empty() && l.drill.fixes.len() < 50);
+}
+
+#[test]
+fn empty_files_say_what_was_expected() {
+    for (name, expect) in [
+        ("drill.json", "drill.json: the file is empty: expected a JSON object"),
+        ("positions.csv", "positions.csv: the file is empty: expected the header line `t,node,x,y,indoor`"),
+        ("walk.gpx", "walk.gpx: the file is empty: expected a GPX document"),
+        ("walk.nmea", "walk.nmea: the file is empty: expected NMEA 0183 sentences"),
+        ("robot.clf", "robot.clf: the file is empty: expected CARMEN log lines"),
+        ("d.rmap", "d.rmap: the file is empty: expected a rescuemap bundle"),
+        ("d.zip", "d.zip: the zip file is empty"),
+    ] {
+        let files =
+            if name == "positions.csv" { vec![f("drill.json", MANIFEST), f(name, "")] } else { vec![f(name, "")] };
+        assert_error(load(files), ErrorKind::Empty, expect);
+    }
+}
+
+/// 4 KiB of a fixed pseudo-random sequence (no seed file needed).
+fn random_bytes() -> Vec<u8> {
+    let mut x = 0x2545_f491_4f6c_dd1du64;
+    (0..4096)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 32) as u8
+        })
+        .collect()
+}
+
+#[test]
+fn random_bytes_are_refused_without_a_panic() {
+    let r = random_bytes();
+    assert_error(load(vec![f("drill.json", &r)]), ErrorKind::Corrupt, "drill.json byte ");
+    let e = load(vec![f("drill.json", MANIFEST), f("positions.csv", &r)]).unwrap_err();
+    assert!(
+        matches!(e.kind, ErrorKind::Header | ErrorKind::Corrupt) && e.to_string().starts_with("positions.csv line 1:"),
+        "{e}"
+    );
+    assert_error(load(vec![f("d.rmap", &r)]), ErrorKind::Corrupt, "d.rmap byte 0: not a rescuemap bundle");
+    assert_error(load(vec![f("d.zip", &r)]), ErrorKind::Corrupt, "d.zip: not a zip archive");
+    assert_error(load(vec![f("data.bin", &r)]), ErrorKind::Unrecognised, "data.bin: not a drill file");
+    assert_error(load(vec![f("walk.gpx", &r)]), ErrorKind::Corrupt, "walk.gpx");
+    // An NMEA or CARMEN file of random bytes has no usable line at all.
+    assert!(load(vec![f("walk.nmea", &r)]).is_err());
+    assert!(load(vec![f("robot.clf", &r)]).is_err());
+}
+
+#[test]
+fn oversized_input_and_zip_bombs_stop_at_the_limit() {
+    let small = Limits { max_total_bytes: 1_000_000 };
+    // Over the limit before anything is decoded: 1 000 001 bytes.
+    let e = formats::load_files(vec![f("big.rmap", vec![0u8; 1_000_001])], &small).unwrap_err();
+    assert_eq!(e.kind, ErrorKind::TooLarge);
+    assert!(
+        e.to_string()
+            .starts_with("big.rmap: the files dropped together are 1.0 MB: more than this viewer can hold (1.0 MB)"),
+        "{e}"
+    );
+    // 20 MB of zeros deflate to about 20 KB; unpacked they exceed the 1 MB limit.
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    w.start_file(
+        "d/positions.csv",
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated),
+    )
+    .unwrap();
+    w.write_all(&vec![b'0'; 20_000_000]).unwrap();
+    let z = w.finish().unwrap().into_inner();
+    assert!(z.len() < 100_000);
+    let e = formats::load_files(vec![f("bomb.zip", &z)], &small).unwrap_err();
+    assert_eq!(e.kind, ErrorKind::TooLarge);
+    assert!(e.file.starts_with("bomb.zip/"), "{e}");
+    // The same through gzip, whose header declares no size at all.
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(&vec![b' '; 20_000_000]).unwrap();
+    let e = formats::load_files(vec![f("bomb.log.gz", gz.finish().unwrap())], &small).unwrap_err();
+    assert_eq!(e.kind, ErrorKind::TooLarge);
+    assert!(e.to_string().starts_with("bomb.log.gz: decompressed, it is more than this viewer can hold"), "{e}");
+}
+
+#[test]
+fn gpx_without_times_cannot_be_placed() {
+    let gpx = r#"<?xml version="1.0"?><gpx version="1.1" creator="t" xmlns="http://www.topografix.com/GPX/1/1"><trk><trkseg>
+<trkpt lat="47.98" lon="7.83"></trkpt><trkpt lat="47.99" lon="7.84"></trkpt></trkseg></trk></gpx>"#;
+    let e = assert_error(
+        load(vec![f("gps/n01.gpx", gpx)]),
+        ErrorKind::NoTimes,
+        "gps/n01.gpx: none of its 2 track points has a <time>",
+    );
+    assert_eq!(e.at, At::File);
+    // NMEA with GGA only and no start to date it.
+    let nmea = "$GPGGA,095304.802,2712.6520,S,15303.1397,E,1,00,17.0,3.0,M,42.2,M,,*7E\n";
+    assert_error(
+        load(vec![f("n02.nmea", nmea)]),
+        ErrorKind::NoTimes,
+        "n02.nmea: GGA sentences give only the time of day",
+    );
+}
+
+#[test]
+fn newer_format_versions_are_named() {
+    let m = "{\n  \"format\": \"rescuemap-drill/2\",\n  \"nodes\": []\n}";
+    assert_error(
+        load(vec![f("mydrill/drill.json", m)]),
+        ErrorKind::NewerVersion,
+        "mydrill/drill.json line 2: made by a newer rescuemap: drill format rescuemap-drill/2, this build reads up to rescuemap-drill/1",
+    );
+    let mut b = bundle::write(&load(vec![f("drill.json", MANIFEST)]).unwrap().drill);
+    b[8] = 3;
+    assert_error(
+        load(vec![f("d.rmap", &b)]),
+        ErrorKind::NewerVersion,
+        "d.rmap byte 8: made by a newer rescuemap: bundle format 3, this build reads up to 1",
+    );
+    assert_error(
+        load(vec![f("drill.json", "{\"format\": \"something-else/1\", \"nodes\": []}")]),
+        ErrorKind::Header,
+        "drill.json line 1: \"format\" is \"something-else/1\"",
+    );
+}
+
+#[test]
+fn unrecognised_irrelevant_and_conflicting_files() {
+    let l = load(vec![f("drill.json", MANIFEST), f("README.md", "# notes"), f(".DS_Store", [0u8; 8])]).unwrap();
+    assert_eq!(
+        l.warnings,
+        vec!["ignored .DS_Store: not drill data".to_string(), "ignored README.md: not drill data".to_string()]
+    );
+    assert_error(
+        load(vec![f("drill.json", MANIFEST), f("photo.heic", "x")]),
+        ErrorKind::Unrecognised,
+        "photo.heic: not a drill file",
+    );
+    assert_error(
+        load(vec![f("a/drill.json", MANIFEST), f("b/drill.json", MANIFEST)]),
+        ErrorKind::Conflict,
+        "b/drill.json: a/drill.json and b/drill.json are both the manifest",
+    );
+    let open = load(vec![f("drill.json", MANIFEST)]).unwrap().drill;
+    assert_error(
+        formats::add_files(&open, vec![f("drill.json", MANIFEST)], &Limits::default()),
+        ErrorKind::Conflict,
+        "drill.json: this file starts a new drill",
+    );
+}
