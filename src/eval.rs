@@ -95,6 +95,8 @@ pub enum EvalError {
     BadStep(f64),
     #[error(transparent)]
     Engine(#[from] EngineError),
+    #[error("{0}")]
+    Param(String),
 }
 
 /// The scores of one map at one moment.
@@ -107,6 +109,9 @@ pub struct EvalPoint {
     /// CRR before anti-aliasing.
     pub crr_before: f64,
     pub path_recognition: f64,
+    /// Cells anti-aliasing turned from wrong to right, and from right to wrong.
+    pub surface_fixed: usize,
+    pub surface_broke: usize,
 }
 
 /// One method's scores over time and its final weights.
@@ -132,13 +137,24 @@ pub struct EvalReport {
     pub methods: Vec<MethodCurve>,
 }
 
+/// Cells that went from wrong to right (`fixed`) or right to wrong between two maps.
+fn changed(before: &[CellClass], after: &[CellClass], truth: &[CellClass], fixed: bool) -> usize {
+    before.iter().zip(after).zip(truth).filter(|((b, a), t)| b != a && if fixed { a == t } else { b == t }).count()
+}
+
 /// The windows after which to score: every `every_s` seconds and the last window.
 pub fn eval_windows(n_windows: usize, window_s: f64, every_s: f64) -> Vec<usize> {
     let mut out = Vec::new();
+    if n_windows == 0 {
+        return out;
+    }
+    if !(every_s.is_finite() && every_s > 0.0 && window_s.is_finite() && window_s > 0.0) {
+        return vec![n_windows - 1];
+    }
     let mut t = every_s;
-    while n_windows > 0 {
+    loop {
         let k = ((t / window_s).round() as usize).saturating_sub(1);
-        if k + 1 >= n_windows {
+        if k.saturating_add(1) >= n_windows {
             break;
         }
         if out.last() != Some(&k) {
@@ -146,7 +162,7 @@ pub fn eval_windows(n_windows: usize, window_s: f64, every_s: f64) -> Vec<usize>
         }
         t += every_s;
     }
-    if n_windows > 0 {
+    {
         // A mark one window before the end is the end (the last window holds only the
         // measurements stamped exactly at the drill's final second).
         if out.last() == Some(&(n_windows - 2)) {
@@ -158,7 +174,13 @@ pub fn eval_windows(n_windows: usize, window_s: f64, every_s: f64) -> Vec<usize>
 }
 
 /// Runs each method over the drill and scores its map every `every_s` seconds.
-pub fn evaluate(drill: &Drill, methods: &[Method], every_s: f64, seed: u64) -> Result<EvalReport, EvalError> {
+pub fn evaluate(
+    drill: &Drill,
+    methods: &[Method],
+    every_s: f64,
+    seed: u64,
+    params: &[(String, String)],
+) -> Result<EvalReport, EvalError> {
     let truth = drill.truth.as_ref().ok_or(EvalError::NoTruth)?;
     if !(every_s.is_finite() && every_s > 0.0) {
         return Err(EvalError::BadStep(every_s));
@@ -170,6 +192,9 @@ pub fn evaluate(drill: &Drill, methods: &[Method], every_s: f64, seed: u64) -> R
     for &method in methods {
         let mut config = EngineConfig::for_drill(drill, method)?;
         config.seed = seed;
+        for (k, v) in params {
+            config.set(k, v).map_err(EvalError::Param)?;
+        }
         let windows = crate::engine::build_windows(drill, &config.window).map_err(EngineError::from)?;
         let grid = config.grid;
         let t = truth_classes(&grid, truth);
@@ -191,6 +216,8 @@ pub fn evaluate(drill: &Drill, methods: &[Method], every_s: f64, seed: u64) -> R
                         crr: crr(&s.map.after, &t),
                         crr_before: crr(&s.map.before, &t),
                         path_recognition: path_recognition(&grid, &s.map.after, truth, &rule),
+                        surface_fixed: changed(&s.map.before, &s.map.after, &t, true),
+                        surface_broke: changed(&s.map.before, &s.map.after, &t, false),
                     });
                 }
             }

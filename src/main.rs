@@ -69,6 +69,9 @@ enum Command {
         methods: Vec<Method>,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Override an engine parameter, e.g. `--param filter.beta_lrs=0.5` (repeatable).
+        #[arg(long = "param", value_parser = parse_param)]
+        params: Vec<(String, String)>,
     },
     /// Summarise a drill.
     Info { drill: PathBuf },
@@ -79,6 +82,12 @@ fn parse_method(s: &str) -> Result<Method, String> {
         let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
         format!("unknown method {s:?}; one of {}", names.join(", "))
     })
+}
+
+fn parse_param(s: &str) -> Result<(String, String), String> {
+    s.split_once('=')
+        .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+        .ok_or_else(|| format!("expected KEY=VALUE, got {s:?}"))
 }
 
 fn main() -> std::process::ExitCode {
@@ -92,7 +101,9 @@ fn main() -> std::process::ExitCode {
         Command::Fuse { drill, method, until, map_out, json, seed } => {
             commands::fuse(&drill, method, until, &map_out, json, seed)
         }
-        Command::Eval { drill, json, every, methods, seed } => commands::eval(&drill, &methods, every, json, seed),
+        Command::Eval { drill, json, every, methods, seed, params } => {
+            commands::eval(&drill, &methods, every, json, seed, &params)
+        }
         Command::Info { drill } => commands::info(&drill),
     };
     match result {

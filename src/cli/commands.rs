@@ -170,9 +170,16 @@ pub fn fuse(
 }
 
 /// `rescuemap eval DRILL [--json] [--every S] [--methods a,b]`.
-pub fn eval(drill_path: &Path, methods: &[Method], every_s: f64, json: bool, seed: u64) -> Result<()> {
+pub fn eval(
+    drill_path: &Path,
+    methods: &[Method],
+    every_s: f64,
+    json: bool,
+    seed: u64,
+    params: &[(String, String)],
+) -> Result<()> {
     let drill = load(drill_path)?;
-    let report = crate::eval::evaluate(&drill, methods, every_s, seed)?;
+    let report = crate::eval::evaluate(&drill, methods, every_s, seed, params)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());

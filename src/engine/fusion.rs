@@ -7,11 +7,13 @@
 //! communication layers do not vote, since failed links cross buildings wholesale).
 
 use super::grid::GridSpec;
-use super::layers::{Layer, LayerSet};
+use super::layers::{Layer, LayerSet, UNIT};
 use serde::{Deserialize, Serialize};
 
 /// How far from a boundary of the map before anti-aliasing placed scans may change a cell.
 pub const SURFACE_BAND_CELLS: usize = 2;
+/// Placed scans that must agree before a cell changes class.
+pub const MIN_VOTES: u32 = 2;
 
 /// W^k of Section IV-C, applying to the layers H as stored (likelihood units).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
@@ -137,7 +139,8 @@ pub fn apply_surface(grid: &GridSpec, before: &[CellClass], hit: &[u32], free: &
         .map(|(i, &c)| {
             let h = hit.get(i).copied().unwrap_or(0);
             let f = free.get(i).copied().unwrap_or(0);
-            if !near[i] || (h == 0 && f == 0) {
+            let min = MIN_VOTES * UNIT;
+            if !near[i] || h.max(f) < min {
                 c
             } else if h >= f {
                 CellClass::Obstacle

@@ -22,6 +22,7 @@ pub mod method;
 pub mod normals;
 pub mod pdr;
 pub mod raster;
+pub mod smooth;
 pub mod surface;
 pub mod weights;
 pub mod window;
@@ -74,6 +75,46 @@ pub struct EngineConfig {
 }
 
 impl EngineConfig {
+    /// Sets one tuning parameter by name (`filter.beta_lrs=0.5`, `surface.threshold=0.7`,
+    /// `smooth.half_window_s=0`, …), for experiments that must be reproducible from the
+    /// command line.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
+        let num = || value.parse::<f64>().map_err(|_| format!("{key}: expected a number, got {value:?}"));
+        let f = &mut self.filter;
+        let s = &mut self.surface;
+        match key {
+            "filter.particles" => f.particles = num()? as usize,
+            "filter.step_w" => f.step_w = num()?,
+            "filter.step_alpha" => f.step_alpha = num()?,
+            "filter.alpha_limit" => f.alpha_limit = num()?,
+            "filter.alpha_max" => f.alpha_max = num()?,
+            "filter.beta_lrs" => f.beta_lrs = num()?,
+            "filter.beta_comm" => f.beta_comm = num()?,
+            "filter.tau_comm" => f.tau_comm = num()?,
+            "filter.d0_m" => f.d0_m = num()?,
+            "filter.hits_per_scan" => f.hits_per_scan = num()? as usize,
+            "filter.links_per_window" => f.links_per_window = num()? as usize,
+            "filter.combine" => {
+                f.combine = match value {
+                    "product" => weights::Combine::Product,
+                    "average" => weights::Combine::Average,
+                    _ => return Err(format!("{key}: expected product or average, got {value:?}")),
+                }
+            }
+            "surface.threshold" => s.threshold = num()?,
+            "surface.beta" => s.beta = num()?,
+            "surface.min_margin" => s.min_margin = num()?,
+            "surface.max_shift_m" => s.max_shift_m = num()?,
+            "surface.enabled" => s.enabled = value == "true" || value == "1",
+            "smooth.half_window_s" => self.window.smooth.half_window_s = num()?,
+            "window.max_gap_s" => self.window.max_gap_s = num()?,
+            "max_step_m" => self.max_step_m = num()?,
+            _ => return Err(format!("unknown parameter {key:?}")),
+        }
+        self.indoor_filter = FilterParams { particles: self.indoor_filter.particles, ..self.filter };
+        Ok(())
+    }
+
     pub fn for_drill(drill: &Drill, method: Method) -> Result<EngineConfig, EngineError> {
         let c = &drill.config;
         for (name, v) in [
@@ -241,7 +282,8 @@ impl Engine {
             self.previous.resize(drill.nodes.len(), None);
         }
         let method = self.config.method;
-        let needs_map = method.adaptive() || method.anti_aliasing();
+        let aa = method.anti_aliasing() && self.config.surface.enabled;
+        let needs_map = method.adaptive() || aa;
         let prior = needs_map.then(|| LayerSet::from_impulses(self.config.grid, &self.head, &self.kernels));
         let (prior_scales, prior_indoor_scales) = self.scales(&self.head);
 
@@ -257,9 +299,7 @@ impl Engine {
 
         // Surface anti-aliasing against the prior map with this window's weights.
         let mut placements = Vec::new();
-        if method.anti_aliasing()
-            && let Some(prior) = &prior
-        {
+        if aa && let Some(prior) = &prior {
             let (w, wi) = if method.adaptive() {
                 raw_weights(&out_est, &in_est, &prior_scales, &prior_indoor_scales)
             } else {

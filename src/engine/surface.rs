@@ -22,6 +22,8 @@ use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SurfaceParams {
+    /// Run anti-aliasing at all (for methods that have it).
+    pub enabled: bool,
     pub hits_per_scan: usize,
     /// The largest shift searched, metres (capped further at 2σ of the pose).
     pub max_shift_m: f64,
@@ -43,6 +45,7 @@ pub struct SurfaceParams {
 impl Default for SurfaceParams {
     fn default() -> Self {
         SurfaceParams {
+            enabled: true,
             hits_per_scan: 40,
             max_shift_m: 3.0,
             coarse_step_m: 1.0,

@@ -48,8 +48,11 @@ pub struct FilterParams {
     /// Standard deviation of the random-walk step of each weight.
     pub step_w: f64,
     pub step_alpha: f64,
-    /// α is kept in [−alpha_limit, alpha_limit] (normalised units).
+    /// α is kept in [−alpha_limit, alpha_max] (normalised units).
     pub alpha_limit: f64,
+    /// The largest α. 0 keeps cells without evidence (M = 0) obstacle: unexplored space is not
+    /// a street to send anyone down.
+    pub alpha_max: f64,
     pub beta_lrs: f64,
     pub beta_comm: f64,
     /// τ of the link consistency, normalised units.
@@ -70,6 +73,7 @@ impl Default for FilterParams {
             step_w: 0.03,
             step_alpha: 0.01,
             alpha_limit: 1.0,
+            alpha_max: 0.0,
             beta_lrs: 0.25,
             beta_comm: 0.25,
             tau_comm: 0.5,
@@ -190,7 +194,7 @@ impl WeightFilter {
                 for v in x.iter_mut().take(n_weights) {
                     *v *= weight_sum / s;
                 }
-                x[ALPHA] = rng.range(-0.5, 0.5) * params.alpha_limit;
+                x[ALPHA] = rng.range(-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
             }
             particles.push(x);
         }
@@ -288,7 +292,7 @@ impl WeightFilter {
             } else {
                 x[..nw].fill(1.0);
             }
-            x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, p.step_alpha)).clamp(-p.alpha_limit, p.alpha_limit);
+            x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, p.step_alpha)).clamp(-p.alpha_limit, p.alpha_max);
         }
         for i in 0..self.particles.len() {
             if let Some(ll) = self.log_likelihood(&self.particles[i], ev) {
@@ -331,9 +335,13 @@ impl WeightFilter {
             *v = v.sqrt();
         }
         let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
-        // Highest posterior density among the particles (kernel density estimate).
-        let h =
+        // Highest posterior density among the particles: a kernel density estimate with
+        // Silverman's bandwidth per dimension (never below the random-walk step), so that the
+        // estimate follows the bulk of the posterior rather than its heaviest single particle.
+        let silverman = 1.06 * (self.particles.len() as f64).powf(-0.2);
+        let steps =
             [self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_alpha];
+        let h: [f64; 5] = std::array::from_fn(|d| (silverman * std[d]).max(steps[d]));
         let mut best = (f64::NEG_INFINITY, 0usize);
         for (i, xi) in self.particles.iter().enumerate() {
             let mut dens = 0.0;

@@ -4,7 +4,8 @@
 //! - P_i^k is the mean of the node's positions inside the window, or, when it has none, the
 //!   position interpolated between the neighbouring fixes if they are at most `max_gap_s`
 //!   apart ("we may fill the gap by interpolation"); otherwise "unknown". Indoor PDR positions
-//!   are first straightened into lines ([`super::pdr`]).
+//!   are first straightened into lines ([`super::pdr`]) and outdoor GPS fixes smoothed
+//!   ([`super::smooth`]).
 //! - C_i^k lists every node j whose P_j^k lies within R_C of P_i^k, marked heard if j
 //!   received a beacon that i transmitted in window k. Communication is outdoor-only: the
 //!   paper skips it indoors, where propagation is too complex.
@@ -13,6 +14,7 @@
 //!   (Fig. 2(b): the scanner sees the floor) are discarded.
 
 use super::pdr::{self, PdrLine, PdrParams, TrackPoint};
+use super::smooth::{SmoothParams, smooth_outdoor};
 use crate::drill::{Drill, NodeId};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -28,6 +30,7 @@ pub struct WindowParams {
     pub max_gap_s: f64,
     pub gps_sigma_m: f64,
     pub pdr: PdrParams,
+    pub smooth: SmoothParams,
 }
 
 impl WindowParams {
@@ -40,6 +43,7 @@ impl WindowParams {
             max_gap_s: 5.0f64.max(2.0 * c.window_s),
             gps_sigma_m: c.gps_sigma_m,
             pdr: PdrParams::new(c.pdr_sigma_m),
+            smooth: SmoothParams { half_window_s: 4.0, max_gap_s: 5.0f64.max(2.0 * c.window_s) },
         }
     }
 }
@@ -140,6 +144,7 @@ fn tracks(drill: &Drill, params: &WindowParams) -> (Vec<Vec<TrackPoint>>, Vec<Ve
     let mut lines = Vec::with_capacity(tracks.len());
     for t in &mut tracks {
         t.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+        smooth_outdoor(t, &params.smooth);
         lines.push(pdr::approximate_track(t, &params.pdr));
     }
     (tracks, lines)
