@@ -73,6 +73,21 @@ enum Command {
         #[arg(long = "param", value_parser = parse_param)]
         params: Vec<(String, String)>,
     },
+    /// Simulate scenarios over several seeds, evaluate every method, write results.md and charts.
+    Report {
+        scenarios: Vec<PathBuf>,
+        #[arg(long, default_value = "1,2,3,4,5", value_delimiter = ',')]
+        seeds: Vec<u64>,
+        #[arg(long, default_value_t = 50.0)]
+        every: f64,
+        /// Override the scenarios' duration (seconds).
+        #[arg(long)]
+        duration: Option<f64>,
+        #[arg(long, default_value = "docs")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// Summarise a drill.
     Info { drill: PathBuf },
 }
@@ -105,6 +120,16 @@ fn main() -> std::process::ExitCode {
             commands::eval(&drill, &methods, every, json, seed, &params)
         }
         Command::Info { drill } => commands::info(&drill),
+        Command::Report { scenarios, seeds, every, duration, out, threads } => {
+            rescuemap::cli::report::report(&rescuemap::cli::report::ReportSpec {
+                scenarios,
+                seeds,
+                every_s: every,
+                duration_s: duration,
+                out_dir: out,
+                threads,
+            })
+        }
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -30,6 +30,8 @@ fn count_flaser(name: &str) -> (usize, Vec<usize>) {
     (beams.len(), beams)
 }
 
+/// `scans` and `beams` are the FLASER counts of SOURCES.md, counted again from the text here;
+/// `minutes` is the log length SOURCES.md gives.
 fn check_carmen(name: &str, scans: usize, beams: usize, minutes: f64) {
     let (counted, counted_beams) = count_flaser(name);
     assert_eq!(counted, scans, "{name}: FLASER lines counted in the text");
@@ -105,23 +107,35 @@ fn summary(name: &str, l: &Loaded) -> (f64, f64, f64) {
     (path_m, med, mean)
 }
 
+/// People walk at 0.5 to 2.5 m/s (a slow search pace to a brisk walk); a projection or time
+/// alignment error of any size (degrees taken as metres, seconds as milliseconds, a wrong
+/// day) lands far outside that band.
+const WALKING_M_PER_S: std::ops::RangeInclusive<f64> = 0.5..=2.5;
+
 #[test]
 fn freiburg_gpx_walk_has_walking_speed() {
     let l = load("walk-freiburg.gpx");
+    // 100 <trkpt> elements, all with a <time> (SOURCES.md; `grep -c '<trkpt'`).
     assert_eq!(l.drill.fixes.len(), 100);
+    // No manifest: the first fix is the origin, with a warning that says so.
     assert!(matches!(l.drill.config.frame, Frame::Wgs84 { .. }));
+    assert!(l.warnings.iter().any(|w| w.contains("is the origin of the local frame")));
     let (_, med, mean) = summary("walk-freiburg.gpx", &l);
-    assert!((0.5..=2.5).contains(&med));
-    assert!((1.0..=1.7).contains(&mean));
+    assert!(WALKING_M_PER_S.contains(&med), "{med}");
+    // SOURCES.md measured about 1.36 m/s for this walk; ±0.35 m/s leaves room for how the
+    // average is taken (pauses, GPS jitter between points 6 to 20 s apart).
+    assert!((1.0..=1.7).contains(&mean), "{mean}");
 }
 
 #[test]
 fn stanford_nmea_walk_has_walking_speed() {
     let l = load("walk-stanford-pixel.nmea");
+    // 48 epochs, each with one GGA and one RMC (SOURCES.md): one fix per epoch.
     assert_eq!(l.drill.fixes.len(), 48);
     let (path, med, _) = summary("walk-stanford-pixel.nmea", &l);
-    assert!((0.5..=2.5).contains(&med));
-    assert!((path - 614.0).abs() < 0.05 * 614.0);
+    assert!(WALKING_M_PER_S.contains(&med), "{med}");
+    // SOURCES.md gives the walk as 614 m; within 5 % (the sum of straight steps 12 s apart).
+    assert!((path - 614.0).abs() < 0.05 * 614.0, "{path}");
 }
 
 #[test]

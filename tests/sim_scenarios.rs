@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use rescuemap::sim::{Scenario, simulate_run};
+use rescuemap::sim::{Scenario, Site, simulate_run};
 
 fn shipped() -> Vec<(String, Scenario)> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
@@ -60,4 +60,19 @@ fn every_shipped_scenario_simulates() {
         assert_eq!(d.config.bounds, Some(s.bounds));
         assert_eq!(d.config.name, s.name);
     }
+}
+
+#[test]
+fn the_fenced_yard_is_obstacle_area_but_not_indoors() {
+    // Field (a) declares a yard (126–137, 59–69) that cannot be entered: its middle is obstacle
+    // area for the truth, has GPS (not a building), and its fence is a wall for the scanner:
+    // from the street at (131, 75) looking south the fence is 75 − 69 = 6 m away.
+    let all = shipped();
+    let (_, s) = all.iter().find(|(n, _)| n == "field-a.json").unwrap();
+    let site = Site::new(s).unwrap();
+    assert!(site.is_solid([131.5, 64.0]));
+    assert!(!site.is_indoor([131.5, 64.0]));
+    assert!(!site.is_solid([131.5, 72.0]), "open ground between the fence and the street is movable");
+    let r = site.cast_ray([131.0, 75.0], -std::f64::consts::FRAC_PI_2, 30.0).unwrap();
+    assert!((r - 6.0).abs() < 1e-9, "{r}");
 }

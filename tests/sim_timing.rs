@@ -59,9 +59,25 @@ fn time_1000_scans() {
     }
     let el = t0.elapsed().as_secs_f64();
     println!(
-        "1000 scans × 1081 beams: {:.1} ms ({:.0} ns per beam, {:.1} % returns)",
+        "1000 scans × 1081 beams, fan sweep: {:.1} ms ({:.0} ns per beam, {:.1} % returns)",
         el * 1e3,
         el * 1e9 / 1_081_000.0,
         hits as f64 / 10_810.0
+    );
+    // The same beams one by one through the grid (DDA), as `cast_ray` does (with a sin/cos per
+    // beam that the scan path avoids).
+    let t0 = Instant::now();
+    let mut dda_hits = 0usize;
+    for &(xy, yaw) in &poses {
+        for j in 0..1081 {
+            let a = yaw + (-135.0f64 + 0.25 * j as f64).to_radians();
+            dda_hits += site.cast_ray(xy, a, 30.0).is_some_and(|r| r < 30.0) as usize;
+        }
+    }
+    let el = t0.elapsed().as_secs_f64();
+    println!(
+        "1000 scans × 1081 beams, per-beam DDA: {:.1} ms ({:.0} ns per beam, {dda_hits} returns)",
+        el * 1e3,
+        el * 1e9 / 1_081_000.0
     );
 }

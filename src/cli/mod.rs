@@ -3,3 +3,5 @@
 
 pub mod commands;
 pub mod load;
+pub mod report;
+pub mod svg;

@@ -41,6 +41,10 @@ pub(crate) struct GeoFix {
     pub indoor: bool,
 }
 
+/// Node names to ids (a drill may declare up to 65 536 nodes, so rows do not search a list).
+#[derive(Debug)]
+pub(crate) struct NodeIndex<'a>(std::collections::HashMap<&'a str, NodeId>);
+
 /// The drill being assembled from one drop of files.
 #[derive(Debug)]
 pub(crate) struct Assembly {
@@ -77,9 +81,21 @@ impl Assembly {
         if names.is_empty() { "none".to_string() } else { names.join(", ") }
     }
 
+    /// Node ids by name, for readers that look one up on every row.
+    pub fn node_index(&self) -> NodeIndex<'_> {
+        NodeIndex(self.drill.nodes.iter().enumerate().map(|(i, n)| (n.name.as_str(), i as NodeId)).collect())
+    }
+
     /// The node a table row names; tables never add nodes, so that a typo cannot make one.
-    pub fn row_node(&self, file: &str, line: u64, column: &str, name: &str) -> Result<NodeId, FormatError> {
-        self.drill.node_id(name).ok_or_else(|| {
+    pub fn row_node(
+        &self,
+        index: &NodeIndex<'_>,
+        file: &str,
+        line: u64,
+        column: &str,
+        name: &str,
+    ) -> Result<NodeId, FormatError> {
+        index.0.get(name).copied().ok_or_else(|| {
             FormatError::line(
                 file,
                 line,
@@ -222,6 +238,13 @@ pub(crate) fn validate_drill(file: &str, d: &Drill) -> Result<(), FormatError> {
     let n = d.nodes.len();
     if n > usize::from(NodeId::MAX) + 1 {
         return bad(format!("{n} nodes, more than {}", usize::from(NodeId::MAX) + 1));
+    }
+    let mut seen = std::collections::HashSet::with_capacity(n);
+    for node in &d.nodes {
+        super::manifest::check_node_id(&node.name).or_else(&bad)?;
+        if !seen.insert(node.name.as_str()) {
+            return bad(format!("node \"{}\" is listed twice", node.name));
+        }
     }
     let node_ok = |id: NodeId| usize::from(id) < n;
     for (i, f) in d.fixes.iter().enumerate() {

@@ -306,12 +306,12 @@ mod tests {
     #[test]
     fn robotlaser1_fields() {
         // type start fov res max acc mode n r r r nrem rem lx ly lth rx ry rth tv rv fsd ssd turn ipc host logger
-        let line = "ROBOTLASER1 0 -1.5708 3.1416 1.5708 81.9 0.01 0 3 1.0 2.0 3.0 1 7.0 1.1 2.2 0.3 1.0 2.0 0.3 0 0 0.5 0.5 0 99.5 host 99.5";
+        let line = "ROBOTLASER1 0 -1.5 3.0 1.5 81.9 0.01 0 3 1.0 2.0 3.0 1 7.0 1.1 2.2 0.3 1.0 2.0 0.3 0 0 0.5 0.5 0 99.5 host 99.5";
         let tokens: Vec<&str> = line.split_ascii_whitespace().collect();
         let s = robotlaser1(&tokens).unwrap();
         assert_eq!(s.ranges_m, vec![1.0, 2.0, 3.0]);
         assert_eq!((s.pose.x, s.pose.y, s.pose.theta, s.pose.t_raw), (1.1, 2.2, 0.3, 99.5));
         assert_eq!(s.robot_xy, [1.0, 2.0]);
-        assert_eq!((s.angle_min_rad, s.angle_step_rad), (-1.5708, 1.5708));
+        assert_eq!((s.angle_min_rad, s.angle_step_rad), (-1.5, 1.5));
     }
 }

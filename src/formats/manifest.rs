@@ -169,7 +169,7 @@ fn parse_frame(file: &str, text: &str, v: Option<&Value>) -> Result<Frame, Forma
 }
 
 /// Node ids go into CSV fields and file names, so they are kept plain.
-fn check_node_id(id: &str) -> Result<(), String> {
+pub(crate) fn check_node_id(id: &str) -> Result<(), String> {
     const MAX_CHARS: usize = 64;
     if id.is_empty() {
         return Err("a node has an empty \"id\"".to_string());
@@ -255,10 +255,11 @@ pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<Manifest, FormatError> {
         return Err(FormatError::line(file, line_of_key(text, "nodes"), ErrorKind::BadValue, "too many nodes"));
     }
     let mut nodes: Vec<NodeInfo> = Vec::with_capacity(m.nodes.len());
+    let mut seen = std::collections::HashSet::with_capacity(m.nodes.len());
+    let line = line_of_key(text, "nodes");
     for n in m.nodes {
-        let line = line_of_key(text, "nodes");
         check_node_id(&n.id).map_err(|why| FormatError::line(file, line, ErrorKind::BadValue, why))?;
-        if nodes.iter().any(|o| o.name == n.id) {
+        if !seen.insert(n.id.clone()) {
             return Err(FormatError::line(
                 file,
                 line,

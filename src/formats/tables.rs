@@ -152,6 +152,7 @@ fn indoor_flag(file: &str, line: u64, found: &str) -> Result<bool, FormatError> 
 pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.clone();
     let mut clock = Clock::new(asm.drill.nodes.len());
+    let index = asm.node_index();
     let mut fixes = Vec::new();
     let mut geo = Vec::new();
     let mut warnings = Vec::new();
@@ -162,7 +163,7 @@ pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), Fo
         |layout, line, f| {
             let [t, node, a, b, indoor] = f else { return Ok(()) };
             let t_s = text::parse_f64(&name, line, "t", t)?;
-            let id = asm.row_node(&name, line, "node", node)?;
+            let id = asm.row_node(&index, &name, line, "node", node)?;
             let indoor = indoor_flag(&name, line, indoor)?;
             let (ca, cb) = if layout == 0 { ("x", "y") } else { ("lat", "lon") };
             let xy = match (a.is_empty(), b.is_empty()) {
@@ -214,6 +215,7 @@ pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), Fo
 pub(crate) fn read_beacons(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.clone();
     let mut clock = Clock::new(asm.drill.nodes.len());
+    let index = asm.node_index();
     let mut events = Vec::new();
     let mut warnings = Vec::new();
     each_row(
@@ -222,10 +224,10 @@ pub(crate) fn read_beacons(file: &InFile, asm: &mut Assembly) -> Result<(), Form
         |_, line, f| {
             let [t, sender, seq, receiver] = f else { return Ok(()) };
             let t_ms = text::seconds_to_ms(&name, line, "t", t)?;
-            let sender_id = asm.row_node(&name, line, "sender", sender)?;
+            let sender_id = asm.row_node(&index, &name, line, "sender", sender)?;
             let seq = text::parse_u32(&name, line, "seq", seq)?;
             let receiver_id =
-                if receiver.is_empty() { None } else { Some(asm.row_node(&name, line, "receiver", receiver)?) };
+                if receiver.is_empty() { None } else { Some(asm.row_node(&index, &name, line, "receiver", receiver)?) };
             if receiver_id == Some(sender_id) {
                 return Err(FormatError::line(
                     &name,
@@ -277,6 +279,7 @@ fn parse_ranges(file: &str, line: u64, found: &str) -> Result<Vec<f32>, FormatEr
 pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.clone();
     let mut clock = Clock::new(asm.drill.nodes.len());
+    let index = asm.node_index();
     let mut scans = Vec::new();
     let mut warnings = Vec::new();
     let mut without_scanner: Vec<NodeId> = Vec::new();
@@ -286,7 +289,7 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
         |_, line, f| {
             let [t, node, yaw, pitch, roll, amin, astep, ranges] = f else { return Ok(()) };
             let t_s = text::parse_f64(&name, line, "t", t)?;
-            let id = asm.row_node(&name, line, "node", node)?;
+            let id = asm.row_node(&index, &name, line, "node", node)?;
             let deg = |col: &str, v: &str| text::parse_f64(&name, line, col, v);
             let scan = Scan {
                 t_s,

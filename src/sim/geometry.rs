@@ -4,8 +4,10 @@
 //!
 //! Walls are the building outlines, the corridor rings and the outlines of the other obstacle
 //! regions, minus the stretches where a corridor runs along the outline or along another
-//! corridor (doors and corridor junctions). Both queries walk the grid cells along the line in
-//! order (Amanatides and Woo's DDA) and test only the walls registered in those cells.
+//! corridor (doors and corridor junctions). A single ray or a radio link walks the grid cells
+//! along the line in order (Amanatides and Woo's DDA) and tests only the walls registered in
+//! those cells; a level scan of many beams from one point is cast wall by wall instead
+//! ([`WallGrid::fan`]), which gives the same ranges an order of magnitude faster.
 
 use crate::drill::Polygon;
 
@@ -248,6 +250,86 @@ impl WallGrid {
             best <= t_exit
         });
         (best <= max_m).then_some(best)
+    }
+
+    /// For beams `j` pointing at `theta0 + j·step` (unit directions `dirs`), the distance to the
+    /// first wall nearer than `max_m`, or infinity. The same hits as [`WallGrid::cast`] beam by
+    /// beam, found wall by wall: each wall within reach is tested only against the beams
+    /// inside the angle it subtends, so a scan costs (walls near it × beams they cover) instead
+    /// of (beams × cells each crosses).
+    #[allow(clippy::too_many_arguments)]
+    pub fn fan(
+        &self,
+        o: Xy,
+        dirs: &[Xy],
+        theta0: f64,
+        step: f64,
+        max_m: f64,
+        stamps: &mut Stamps,
+        best: &mut Vec<f64>,
+    ) {
+        use std::f64::consts::{PI, TAU};
+        // Wider than any round-off of the angles, far narrower than a beam step.
+        const EPS: f64 = 1e-9;
+        best.clear();
+        best.resize(dirs.len(), f64::INFINITY);
+        let n = dirs.len();
+        if n == 0 {
+            return;
+        }
+        stamps.next(self.walls.len());
+        let cell = |v: f64, k: usize, nk: usize| {
+            (((v - self.origin[k]) / self.cell_m).floor().clamp(0.0, nk as f64 - 1.0)) as usize
+        };
+        let (x0, x1) = (cell(o[0] - max_m, 0, self.nx), cell(o[0] + max_m, 0, self.nx));
+        let (y0, y1) = (cell(o[1] - max_m, 1, self.ny), cell(o[1] + max_m, 1, self.ny));
+        for iy in y0..=y1 {
+            for ix in x0..=x1 {
+                let c = iy * self.nx + ix;
+                for &wi in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
+                    if !stamps.first_visit(wi) {
+                        continue;
+                    }
+                    let w = &self.walls[wi as usize];
+                    let near = dist_to_segment(o, w.a, w.b);
+                    // A wall through the scanner only meets beams at t = 0, which do not count.
+                    if near > max_m || near < 1e-12 {
+                        continue;
+                    }
+                    let (va, vb) = (sub(w.a, o), sub(w.b, o));
+                    let (aa, ab) = (libm::atan2(va[1], va[0]), libm::atan2(vb[1], vb[0]));
+                    // The wall subtends the shorter arc between its ends (it misses the scanner).
+                    let mut span = (ab - aa).rem_euclid(TAU);
+                    let mut start = aa;
+                    if span > PI {
+                        start = ab;
+                        span = TAU - span;
+                    }
+                    let rho = (start - theta0).rem_euclid(TAU);
+                    for shift in [-TAU, 0.0, TAU] {
+                        let (lo, hi) = (rho + shift - EPS, rho + shift + span + EPS);
+                        if hi < 0.0 {
+                            continue;
+                        }
+                        let j0 = (lo / step).ceil().max(0.0) as usize;
+                        let j1 = ((hi / step).floor() as usize).min(n - 1);
+                        for j in j0..=j1 {
+                            if let Some((t, _)) = hit(o, dirs[j], w.a, w.b)
+                                && t > 1e-9
+                                && t < best[j]
+                            {
+                                best[j] = t;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for b in best.iter_mut() {
+            if *b > max_m {
+                *b = f64::INFINITY;
+            }
+        }
     }
 
     /// The walls crossed by the segment a–b, each counted once.

@@ -20,6 +20,7 @@
 //! forward beam.
 
 use super::Site;
+use super::geometry::Stamps;
 use super::mobility::Track;
 use super::scenario::{LrsSpec, SensorSpec};
 use crate::drill::{NodeId, PositionFix, Scan};
@@ -184,6 +185,7 @@ pub(crate) fn scans(
     let phase_s = rng.uniform() * period_s;
     let n = ((duration_s - phase_s) / period_s + 1e-9).floor().max(-1.0) as i64 + 1;
     let mut normals = Normals::default();
+    let mut scratch = ScanScratch::default();
     let mut out = Vec::with_capacity(n.max(0) as usize);
     for j in 0..n {
         let t_s = phase_s + j as f64 * period_s;
@@ -198,8 +200,8 @@ pub(crate) fn scans(
             wobble * normals.next(rng)
         };
         let roll = wobble * normals.next(rng);
-        let ranges_m =
-            site.sense(xy, true_yaw, tilted.then_some(pitch), |r| r + spec.range_sigma_m * normals.next(rng));
+        let ranges_m = site
+            .sense(xy, true_yaw, tilted.then_some(pitch), &mut scratch, |r| r + spec.range_sigma_m * normals.next(rng));
         out.push(Scan {
             t_s,
             node,
@@ -240,6 +242,14 @@ impl Beams {
     }
 }
 
+/// Buffers reused from scan to scan.
+#[derive(Debug, Default)]
+pub(crate) struct ScanScratch {
+    dirs: Vec<[f64; 2]>,
+    best: Vec<f64>,
+    stamps: Stamps,
+}
+
 impl Site {
     /// One sweep from `xy` with the scanner's true heading `yaw_rad`; `pitch_rad` (forward
     /// down) for a scan tilted enough to see the ground. `noise` perturbs each return; ranges
@@ -249,11 +259,27 @@ impl Site {
         xy: [f64; 2],
         yaw_rad: f64,
         pitch_rad: Option<f64>,
+        scratch: &mut ScanScratch,
         mut noise: impl FnMut(f64) -> f64,
     ) -> Vec<f32> {
         let b = &self.beams;
         let (sy, cy) = libm::sincos(yaw_rad);
-        let (sin_pitch, cos_pitch) = pitch_rad.map_or((0.0, 1.0), libm::sincos);
+        let finish = |range: f64, noise: &mut dyn FnMut(f64) -> f64| {
+            let r = noise(range);
+            if r > 0.0 && r < b.reach_m { r as f32 } else { 0.0 }
+        };
+        let Some(pitch) = pitch_rad else {
+            // Level: the whole fan at once, wall by wall.
+            scratch.dirs.clear();
+            scratch.dirs.extend(b.dirs.iter().map(|&[c, s]| [c * cy - s * sy, s * cy + c * sy]));
+            let theta0 = yaw_rad + b.angle_min_rad;
+            let ScanScratch { dirs, best, stamps } = scratch;
+            self.grid.fan(xy, dirs, theta0, b.angle_step_rad, b.reach_m, stamps, best);
+            return best.iter().map(|&t| if t.is_finite() { finish(t, &mut noise) } else { 0.0 }).collect();
+        };
+        // Tilted: every beam has its own horizontal direction and ground distance, so each is
+        // cast on its own through the grid.
+        let (sin_pitch, cos_pitch) = libm::sincos(pitch);
         b.dirs
             .iter()
             .map(|&[c, s]| {
@@ -261,18 +287,92 @@ impl Site {
                 // −sin(p)·cos a and its horizontal part (cos p·cos a, sin a).
                 let down = sin_pitch * c;
                 let cos_elev = (1.0 - down * down).sqrt();
-                let (hc, hs) = if pitch_rad.is_some() { (cos_pitch * c / cos_elev, s / cos_elev) } else { (c, s) };
+                let (hc, hs) = (cos_pitch * c / cos_elev, s / cos_elev);
                 let dir = [hc * cy - hs * sy, hs * cy + hc * sy];
                 let ground_m = if down > 1e-9 { b.height_m / down } else { f64::INFINITY };
                 let max_m = b.reach_m.min(ground_m);
-                let range = match self.grid.cast(xy, dir, max_m * cos_elev) {
-                    Some(h) => h / cos_elev,
-                    None if ground_m <= b.reach_m => ground_m,
-                    None => return 0.0,
-                };
-                let r = noise(range);
-                if r > 0.0 && r < b.reach_m { r as f32 } else { 0.0 }
+                match self.grid.cast(xy, dir, max_m * cos_elev) {
+                    Some(h) => finish(h / cos_elev, &mut noise),
+                    None if ground_m <= b.reach_m => finish(ground_m, &mut noise),
+                    None => 0.0,
+                }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::Scenario;
+
+    fn open_site() -> Site {
+        let json = r#"{"name": "open", "bounds": {"min_x": -50, "min_y": -50, "max_x": 50, "max_y": 50},
+            "duration_s": 1, "paths": {"vertices": [{"id": "a", "xy": [0, 0]}, {"id": "b", "xy": [10, 0]}],
+            "edges": [["a", "b"]]}, "team": {"nodes": 1, "lrs_nodes": 1}}"#;
+        match Scenario::from_json(json).and_then(|s| Site::new(&s)) {
+            Ok(site) => site,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn a_tilted_scan_meets_the_ground_along_a_line_ahead() {
+        // The scan plane pitched 25° down cuts the ground in a straight line perpendicular to
+        // the heading, h / tan 25° = 2.573 m ahead of a scanner 1.2 m up; every return, put
+        // back on the ground, must lie on it (1e-5 m: the ranges are f32).
+        let site = open_site();
+        let pitch = 25f64.to_radians();
+        let yaw = 0.7;
+        let ranges = site.sense([0.0, 0.0], yaw, Some(pitch), &mut ScanScratch::default(), |r| r);
+        let ahead_m = 1.2 / libm::tan(pitch);
+        let mut returns = 0;
+        for (j, &r) in ranges.iter().enumerate() {
+            if r == 0.0 {
+                continue;
+            }
+            returns += 1;
+            let r = r as f64;
+            let [c, _] = site.beams.dirs[j];
+            // The beam in the world, then its drop and its run along the heading.
+            let (x, z) = (c * libm::cos(pitch) * r, -c * libm::sin(pitch) * r);
+            assert!((z + 1.2).abs() < 1e-5, "beam {j} ends {z} m below the scanner");
+            assert!((x - ahead_m).abs() < 1e-5, "beam {j} lands {x} m ahead");
+        }
+        // A beam at angle a reaches the ground within the 30 m reach when
+        // cos a > 1.2 / (30 · sin 25°), i.e. |a| < 84.6°: 677 of the 1081 beams (±2 for where
+        // the edge falls between beams). The others, and those pointing back, which go up,
+        // see nothing in an open field.
+        assert!((675..=679).contains(&returns), "{returns} returns");
+    }
+
+    #[test]
+    fn the_fan_sweep_gives_the_same_ranges_as_casting_each_beam() {
+        // 500 level scans from random points on the paths of field (b) (many buildings) and of
+        // the campus (corridors, doors, junctions), random headings: the wall-by-wall sweep
+        // and the per-beam DDA (a "tilted" scan of 0°) must agree on every beam, bit for bit,
+        // since both take the minimum of the same intersection arithmetic.
+        for text in [include_str!("../../scenarios/field-b.json"), include_str!("../../scenarios/campus-indoor.json")] {
+            let site = match Scenario::from_json(text).and_then(|s| Site::new(&s)) {
+                Ok(site) => site,
+                Err(e) => panic!("{e}"),
+            };
+            let g = &site.graph;
+            let mut rng = Rng::new(4);
+            let mut scratch = ScanScratch::default();
+            let mut returns = 0;
+            for _ in 0..500 {
+                let e = &g.edges[rng.below(g.edges.len())];
+                let f = rng.uniform();
+                let (a, b) = (g.xy[e.a], g.xy[e.b]);
+                let xy = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+                let yaw = rng.range(-4.0, 4.0);
+                let sweep = site.sense(xy, yaw, None, &mut scratch, |r| r);
+                let dda = site.sense(xy, yaw, Some(0.0), &mut scratch, |r| r);
+                assert_eq!(sweep, dda, "at {xy:?} facing {yaw}");
+                returns += sweep.iter().filter(|r| **r > 0.0).count();
+            }
+            assert!(returns > 100_000, "{returns} returns: the scans must see walls");
+        }
     }
 }

@@ -16,7 +16,7 @@ use super::sensors::Beams;
 use crate::drill::{Bounds, Polygon, Truth};
 
 /// Side of the wall grid's cells: a few walls per cell in a built-up field, and few empty
-/// cells for a beam to step through.
+/// cells for a ray to step through (1 m and 4 m cells were both slower for the DDA).
 const GRID_CELL_M: f64 = 2.0;
 
 /// A scenario's field, ready to cast beams and propagate beacons.
@@ -221,7 +221,7 @@ impl Site {
     /// A noise-free level scan from `xy` facing `yaw_rad`, with the scenario's beam pattern
     /// and reach (0 = no return).
     pub fn scan_ranges(&self, xy: [f64; 2], yaw_rad: f64) -> Vec<f32> {
-        self.sense(xy, yaw_rad, None, |r| r)
+        self.sense(xy, yaw_rad, None, &mut super::sensors::ScanScratch::default(), |r| r)
     }
 
     /// The beacon link from `a` to `b`: walls, detour, mean margin and decoding chance.
