@@ -289,11 +289,11 @@ fn newer_format_versions_are_named() {
         "mydrill/drill.json line 2: made by a newer rescuemap: drill format rescuemap-drill/2, this build reads up to rescuemap-drill/1",
     );
     let mut b = bundle::write(&load(vec![f("drill.json", MANIFEST)]).unwrap().drill);
-    b[8] = 3;
+    b[8] = 9;
     assert_error(
         load(vec![f("d.rmap", &b)]),
         ErrorKind::NewerVersion,
-        "d.rmap byte 8: made by a newer rescuemap: bundle format 3, this build reads up to 1",
+        "d.rmap byte 8: made by a newer rescuemap: bundle format 9, this build reads up to 2",
     );
     assert_error(
         load(vec![f("drill.json", "{\"format\": \"something-else/1\", \"nodes\": []}")]),

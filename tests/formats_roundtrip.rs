@@ -149,25 +149,31 @@ fn zip_of_the_folder_loads_like_the_folder() {
     assert_eq!(from_zip.drill, load(files));
 }
 
-/// A committed version-1 bundle of the example drill. If this fails, the encoding of the
-/// types in `src/drill.rs` changed: bump `bundle::VERSION` (and keep reading version 1, or
-/// say in docs/formats.md that old bundles must be re-packed), then regenerate the file with
+/// Committed bundles of the example drill in every format version this build reads. If the
+/// newest one fails, the encoding of the types in `src/drill.rs` changed: bump
+/// `bundle::VERSION` (and keep reading the older versions, or say in docs/formats.md that old
+/// bundles must be re-packed), then write the new version's file with
 /// `cargo test --no-default-features --test formats_roundtrip -- --ignored regenerate`.
 #[test]
-fn committed_version_1_bundle_still_reads() {
-    let path = root().join("tests/fixtures/example-v1.rmap");
-    let bytes = std::fs::read(&path).unwrap();
-    assert_eq!(&bytes[..8], bundle::MAGIC);
-    assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 1);
-    let d = bundle::read("example-v1.rmap", &bytes).unwrap();
-    assert_eq!(d, load(example_files()));
-    assert_eq!(bundle::write(&d), bytes);
+fn committed_bundles_of_every_version_still_read() {
+    for version in 1..=bundle::VERSION {
+        let path = root().join(format!("tests/fixtures/example-v{version}.rmap"));
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..8], bundle::MAGIC);
+        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), version);
+        let d = bundle::read("example.rmap", &bytes).unwrap();
+        assert_eq!(d, load(example_files()), "version {version}");
+        if version == bundle::VERSION {
+            assert_eq!(bundle::write(&d), bytes);
+        }
+    }
 }
 
 #[test]
-#[ignore = "writes tests/fixtures/example-v1.rmap; run by hand, see committed_version_1_bundle_still_reads"]
+#[ignore = "writes tests/fixtures/example-vN.rmap for the newest version; run by hand, see above"]
 fn regenerate() {
     let dir = root().join("tests/fixtures");
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("example-v1.rmap"), bundle::write(&load(example_files()))).unwrap();
+    let name = format!("example-v{}.rmap", bundle::VERSION);
+    std::fs::write(dir.join(name), bundle::write(&load(example_files()))).unwrap();
 }

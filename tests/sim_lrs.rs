@@ -101,7 +101,8 @@ fn tilted_scans_read_the_ground_ahead() {
     for scan in &d.scans {
         assert!((scan.pitch_rad as f64 - 20f64.to_radians()).abs() < 1e-6);
         let forward = scan.ranges_m[540] as f64;
-        assert!((forward - want).abs() < 1e-4, "forward beam {forward} vs {want}");
+        // Ranges are reported in whole millimetres: within half of one.
+        assert!((forward - want).abs() <= 5e-4 + 1e-6, "forward beam {forward} vs {want}");
     }
     println!("forward beam of a 20° tilted scan: {want:.4} m ({} scans)", d.scans.len());
 }

@@ -200,8 +200,10 @@ pub(crate) fn scans(
             wobble * normals.next(rng)
         };
         let roll = wobble * normals.next(rng);
-        let ranges_m = site
-            .sense(xy, true_yaw, tilted.then_some(pitch), &mut scratch, |r| r + spec.range_sigma_m * normals.next(rng));
+        // Whole millimetres, as the UTM-30LX reports its ranges.
+        let ranges_m = site.sense(xy, true_yaw, tilted.then_some(pitch), &mut scratch, |r| {
+            (1000.0 * (r + spec.range_sigma_m * normals.next(rng))).round() / 1000.0
+        });
         out.push(Scan {
             t_s,
             node,
