@@ -1,0 +1,32 @@
+//! The accuracy floor that CI holds the engine to: `adaptive` on a short drill of field-a.
+//!
+//! Measured when the floor was set (this test, simulator and engine seeded alike): CRR at 200 s
+//! of 0.909, 0.890 and 0.888 for seeds 11, 12 and 13 (mean 0.896), against 0.444 for the map
+//! that calls everything an obstacle and about 0.80 for the log-odds grid. With the engine's
+//! seed at 1 instead the same drills gave 0.934, 0.915 and 0.893, so the particle filter alone
+//! moves a figure by about 0.02. The floor, a mean of at least 0.87 and no seed below 0.85,
+//! leaves room for that and catches a regression of a few points.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use rescuemap::engine::Method;
+use rescuemap::eval::evaluate;
+
+#[test]
+fn adaptive_on_a_short_field_a_drill_stays_above_the_floor() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/field-a.json")).unwrap();
+    let mut scenario = rescuemap::sim::Scenario::from_json(&text).unwrap();
+    scenario.duration_s = 200.0;
+    let mut crrs = Vec::new();
+    for seed in [11u64, 12, 13] {
+        let drill = rescuemap::sim::simulate(&scenario, seed).unwrap();
+        let report = evaluate(&drill, &[Method::Adaptive, Method::LogOdds], 100.0, seed, &[]).unwrap();
+        let adaptive = report.methods[0].points.last().unwrap().crr;
+        let logodds = report.methods[1].points.last().unwrap().crr;
+        println!("seed {seed}: adaptive {adaptive:.3}, logodds {logodds:.3}, all obstacle {:.3}", report.all_obstacle_crr);
+        assert!(adaptive >= 0.85, "seed {seed}: adaptive CRR {adaptive:.3} below 0.85");
+        assert!(adaptive > logodds && adaptive > report.all_obstacle_crr + 0.3);
+        crrs.push(adaptive);
+    }
+    let mean = crrs.iter().sum::<f64>() / crrs.len() as f64;
+    assert!(mean >= 0.87, "mean adaptive CRR {mean:.3} below the floor of 0.87");
+}
