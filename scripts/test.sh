@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up the machine (scripts/setup.sh) and runs every test of rescuemap: formatting and lints
-# (native and wasm32), the native unit and integration tests, the engine's tests in headless
-# Chromium, and the short evaluation floor.
+# (native and wasm32), the native unit and integration tests (engine, formats on the real logs,
+# simulator, the accuracy floor, the viewer driven by egui_kittest), the engine's and the
+# viewer's tests in headless Chromium, and a screenshot of the built site that must show a map.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -14,13 +15,19 @@ cargo fmt --all -- --check
 
 step "clippy (native, all targets)"
 cargo clippy --all-targets --locked -- -D warnings
-step "clippy (wasm32, library)"
-cargo clippy --lib --locked --target wasm32-unknown-unknown -- -D warnings
+step "clippy (wasm32, library and viewer)"
+cargo clippy --lib --bins --locked --target wasm32-unknown-unknown -- -D warnings
 
 step "native tests"
 cargo test --locked
 
 step "engine tests in headless Chromium (wasm-bindgen-test)"
 cargo test --locked --release --target wasm32-unknown-unknown --no-default-features --test engine_core
+
+step "viewer test in headless Chromium (wasm-bindgen-test)"
+cargo test --locked --release --target wasm32-unknown-unknown --test browser_app
+
+step "site build and screenshot (trunk build --release, headless Chromium)"
+bash scripts/screenshot.sh
 
 step "all tests passed"

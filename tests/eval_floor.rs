@@ -1,11 +1,11 @@
 //! The accuracy floor that CI holds the engine to: `adaptive` on a short drill of field-a.
 //!
 //! Measured when the floor was set (this test, simulator and engine seeded alike): CRR at 200 s
-//! of 0.909, 0.890 and 0.888 for seeds 11, 12 and 13 (mean 0.896), against 0.444 for the map
-//! that calls everything an obstacle and about 0.80 for the log-odds grid. With the engine's
-//! seed at 1 instead the same drills gave 0.934, 0.915 and 0.893, so the particle filter alone
-//! moves a figure by about 0.02. The floor, a mean of at least 0.87 and no seed below 0.85,
-//! leaves room for that and catches a regression of a few points.
+//! of 0.940, 0.911 and 0.943 for seeds 11, 12 and 13 (mean 0.931), against 0.444 for the map
+//! that calls everything an obstacle and about 0.80 for the log-odds grid. The particle filter's
+//! own seed moves a figure by about 0.02 (an earlier version of the filter gave 0.909 / 0.934
+//! for seed 11 with engine seeds 11 / 1). The floor, a mean of at least 0.90 and no seed below
+//! 0.87, leaves room for that and catches a regression of a few points.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use rescuemap::engine::Method;
@@ -22,11 +22,14 @@ fn adaptive_on_a_short_field_a_drill_stays_above_the_floor() {
         let report = evaluate(&drill, &[Method::Adaptive, Method::LogOdds], 100.0, seed, &[]).unwrap();
         let adaptive = report.methods[0].points.last().unwrap().crr;
         let logodds = report.methods[1].points.last().unwrap().crr;
-        println!("seed {seed}: adaptive {adaptive:.3}, logodds {logodds:.3}, all obstacle {:.3}", report.all_obstacle_crr);
-        assert!(adaptive >= 0.85, "seed {seed}: adaptive CRR {adaptive:.3} below 0.85");
+        println!(
+            "seed {seed}: adaptive {adaptive:.3}, logodds {logodds:.3}, all obstacle {:.3}",
+            report.all_obstacle_crr
+        );
+        assert!(adaptive >= 0.87, "seed {seed}: adaptive CRR {adaptive:.3} below 0.87");
         assert!(adaptive > logodds && adaptive > report.all_obstacle_crr + 0.3);
         crrs.push(adaptive);
     }
     let mean = crrs.iter().sum::<f64>() / crrs.len() as f64;
-    assert!(mean >= 0.87, "mean adaptive CRR {mean:.3} below the floor of 0.87");
+    assert!(mean >= 0.90, "mean adaptive CRR {mean:.3} below the floor of 0.90");
 }

@@ -145,6 +145,21 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
             let _ = writeln!(md, " {:.1} ± {:.1} |", 100.0 * pm, 100.0 * ps);
             series.push(Series { label: method.name().to_string(), colour: COLOURS[mi], points: pts });
         }
+        // The paper's claim, checked seed by seed: adaptive minus empirical at each step.
+        let _ = write!(md, "| adaptive − empirical |");
+        for ti in 0..times.len() {
+            let d: Vec<f64> = mine
+                .iter()
+                .filter_map(|r| {
+                    let a = r.report.methods[0].points.get(ti)?.crr;
+                    let e = r.report.methods[1].points.get(ti)?.crr;
+                    Some(a - e)
+                })
+                .collect();
+            let (m, s) = mean_std(&d);
+            let _ = write!(md, " {:+.1} ± {:.1} |", 100.0 * m, 100.0 * s);
+        }
+        let _ = writeln!(md, " |");
         let chart = format!("{stem}-crr.svg");
         std::fs::write(charts.join(&chart), rate_chart(&format!("{stem}: CRR over time"), "time (s)", &series, 0.5))?;
         let _ = writeln!(md, "\n![CRR over time, {stem}](results/{chart})\n");

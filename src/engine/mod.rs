@@ -91,6 +91,9 @@ impl EngineConfig {
             "filter.beta_lrs" => f.beta_lrs = num()?,
             "filter.beta_comm" => f.beta_comm = num()?,
             "filter.tau_comm" => f.tau_comm = num()?,
+            "filter.items" => f.items = num()?,
+            "filter.beam_weight" => f.beam_weight = num()?,
+            "filter.beams_per_scan" => f.beams_per_scan = num()? as usize,
             "filter.d0_m" => f.d0_m = num()?,
             "filter.hits_per_scan" => f.hits_per_scan = num()? as usize,
             "filter.links_per_window" => f.links_per_window = num()? as usize,
@@ -405,6 +408,7 @@ impl Engine {
                     target.hits.push(e);
                 }
             }
+            self.beam_evidence(scan, pose, prior, scales, indoor_scales, &mut out, &mut ind);
         }
         let mut links: Vec<(&window::Link, [f64; 2])> =
             window.comms.iter().flat_map(|c| c.links.iter().map(move |l| (l, c.from))).collect();
@@ -428,6 +432,53 @@ impl Engine {
             }
         }
         (out, ind)
+    }
+
+    /// Cells a few beams of a scan passed through (movable) or ended just before (obstacle).
+    #[allow(clippy::too_many_arguments)]
+    fn beam_evidence(
+        &self,
+        scan: &crate::drill::Scan,
+        pose: &window::ScanPose,
+        prior: &LayerSet,
+        scales: &[f64; 4],
+        indoor_scales: &[f64; 2],
+        out: &mut Evidence,
+        ind: &mut Evidence,
+    ) {
+        let n = scan.ranges_m.len();
+        let per_scan = self.config.filter.beams_per_scan;
+        if n == 0 || per_scan == 0 || self.config.filter.beam_weight == 0.0 {
+            return;
+        }
+        let r_l = self.config.lrs.max_range_m;
+        let grid = self.config.grid;
+        let (layers_used, sc, target): (&[Layer], &[f64], &mut Evidence) = if pose.indoor {
+            (&[Layer::InPo, Layer::InPm], indoor_scales, ind)
+        } else {
+            (&[Layer::Po, Layer::Pm, Layer::Co, Layer::Cm], scales, out)
+        };
+        let stride = n.div_ceil(per_scan).max(1);
+        for j in (stride / 2..n).step_by(stride) {
+            let samples: &[(f64, bool)] = match self.config.lrs.classify(scan.ranges_m[j]) {
+                likelihood::Beam::Invalid => continue,
+                likelihood::Beam::Clear => &[(0.5 * r_l, false), (0.9 * r_l, false)],
+                likelihood::Beam::Hit(r) if r > 2.0 => &[(0.5 * r, false), (r + 1.0, true)],
+                likelihood::Beam::Hit(r) => &[(r + 1.0, true)],
+            };
+            let a = pose.yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+            let u = [libm::cos(a), libm::sin(a)];
+            for &(d, obstacle) in samples {
+                let q = [pose.xy[0] + u[0] * d, pose.xy[1] + u[1] * d];
+                if let Some(cell) = grid.index_at(q) {
+                    let mut v = [0.0f32; 4];
+                    for (i, &l) in layers_used.iter().enumerate() {
+                        v[i] = prior.h[l.index()][cell] / sc[i] as f32;
+                    }
+                    target.beam_cells.push((v, obstacle));
+                }
+            }
+        }
     }
 
     fn place_scans(&mut self, drill: &Drill, window: &Window, field: &[f32]) -> Vec<Placement> {

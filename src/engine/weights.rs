@@ -16,11 +16,16 @@
 //! - Predictive likelihood. Window k's logs are scored against the map through window k − 1:
 //!   a map always agrees with the logs that built it, which would reward whichever layers a
 //!   window's own logs fill.
-//! - P(L, P | W) = σ(β_L·Σ_h (a_h − 1)): a_h ∈ [−1, 1] is the agreement of hit h's scan normal
-//!   with the map normal ([`super::normals::agreement`]); the sigmoid is centred on perfect
-//!   agreement, so over the range met in practice it is exp(β_L·Σ(a_h − 1)), a von Mises–Fisher
-//!   likelihood of the normals, and more hits are more evidence. (A sigmoid of the mean
-//!   agreement saturates near 1, where good maps live, and leaves the weights unidentified.)
+//! - P(L, P | W) = σ(β_L·(Σ_h (a_h − 1) + Σ_c (v_c − 1))): a_h ∈ [−1, 1] is the agreement of hit
+//!   h's scan normal with the map normal ([`super::normals::agreement`]); the sigmoid is centred
+//!   on perfect agreement, so over the range met in practice it is an exponential, a von
+//!   Mises–Fisher likelihood of the normals, and more hits are more evidence. (A sigmoid of the
+//!   mean agreement saturates near 1, where good maps live, and leaves the weights
+//!   unidentified.) Departure: v_c ∈ [−1, 1] adds the beams' own verdicts, tanh((M̂ − α)/τ)
+//!   a metre behind a hit (obstacle) and its negative halfway along a beam (movable), so that
+//!   the open space a scan saw counts, not only its surfaces.
+//! - α is held at 0 by default (`alpha_limit = 0`): estimating it, the filter drifted to small
+//!   negative α, which turns weakly observed open ground obstacle (docs/engine.md).
 //! - P(C, P | W) = σ(β_C·(L_NP − n)), L_NP = L_N − L_P (η_N = η_P = 1): L_N sums over failed
 //!   links tanh(max over the link's cells of (M̂ − α)/τ), L_P the same over heard links, so each
 //!   link adds at most 1 and a consistent link (an obstacle cell on a failed link, none on a
@@ -58,6 +63,14 @@ pub struct FilterParams {
     /// τ of the link consistency, normalised units.
     pub tau_comm: f64,
     pub combine: Combine,
+    /// When positive, each source's evidence in a window counts as this many items whatever
+    /// its size (so a source with many items does not outvote one with few); 0 sums them.
+    pub items: f64,
+    /// Weight of one beam-cell verdict next to one normal agreement in P(L, P | W); 0 leaves
+    /// P(L, P | W) to the normals alone, as in the paper.
+    pub beam_weight: f64,
+    /// Beams per scan whose cells are scored.
+    pub beams_per_scan: usize,
     /// d₀ of the map-normal magnitude φ, metres.
     pub d0_m: f64,
     /// Scan normals scored per scan.
@@ -72,12 +85,15 @@ impl Default for FilterParams {
             particles: 128,
             step_w: 0.03,
             step_alpha: 0.01,
-            alpha_limit: 1.0,
+            alpha_limit: 0.0,
             alpha_max: 0.0,
             beta_lrs: 0.25,
             beta_comm: 0.25,
             tau_comm: 0.5,
             combine: Combine::Product,
+            items: 0.0,
+            beam_weight: 1.0,
+            beams_per_scan: 24,
             d0_m: 1.5,
             hits_per_scan: 48,
             links_per_window: 48,
@@ -131,6 +147,9 @@ impl LinkEvidence {
 pub struct Evidence {
     pub hits: Vec<HitEvidence>,
     pub links: Vec<LinkEvidence>,
+    /// Cells a beam saw through (`false`) or a metre behind its hit (`true`): the normalised
+    /// layers there and whether the beam says obstacle.
+    pub beam_cells: Vec<([f32; 4], bool)>,
 }
 
 /// The filter's answer for one window.
@@ -225,7 +244,7 @@ impl WeightFilter {
         let w: [f32; 4] = std::array::from_fn(|l| if l < nw { SIGNS[l] * x[l] as f32 } else { 0.0 });
         let alpha = x[ALPHA] as f32;
         let mut parts: Vec<f64> = Vec::with_capacity(2);
-        if !ev.hits.is_empty() {
+        if !ev.hits.is_empty() || !ev.beam_cells.is_empty() {
             let d0 = self.params.d0_m as f32;
             let mut acc = 0.0f64;
             for h in &ev.hits {
@@ -239,7 +258,17 @@ impl WeightFilter {
                 }
                 acc += (super::normals::agreement(m, g, h.normal, d0) - 1.0) as f64;
             }
-            parts.push(log_sigmoid(self.params.beta_lrs * acc));
+            // The beams' own verdicts: a consistent map is movable where a beam passed and
+            // obstacle just behind where it ended.
+            let tau = self.params.tau_comm as f32;
+            for (c, obstacle) in &ev.beam_cells {
+                let m: f32 = (0..4).map(|l| w[l] * c[l]).sum::<f32>() - alpha;
+                let t = libm::tanhf(m / tau) as f64;
+                acc += self.params.beam_weight * if *obstacle { t - 1.0 } else { -t - 1.0 };
+            }
+            let n = (ev.hits.len() + ev.beam_cells.len()).max(1) as f64;
+            let scale = if self.params.items > 0.0 { self.params.items / n } else { 1.0 };
+            parts.push(log_sigmoid(self.params.beta_lrs * acc * scale));
         }
         if !ev.links.is_empty() && nw == 4 {
             let tau = self.params.tau_comm as f32;
@@ -259,7 +288,8 @@ impl WeightFilter {
                 n += 1;
             }
             if n > 0 {
-                parts.push(log_sigmoid(self.params.beta_comm * (l_np - n as f64)));
+                let scale = if self.params.items > 0.0 { self.params.items / n as f64 } else { 1.0 };
+                parts.push(log_sigmoid(self.params.beta_comm * (l_np - n as f64) * scale));
             }
         }
         match (parts.len(), self.params.combine) {
@@ -274,7 +304,7 @@ impl WeightFilter {
 
     /// One step of Eq. 5/6 with window k's evidence; returns the new estimate.
     pub fn update(&mut self, ev: &Evidence) -> Estimate {
-        if ev.hits.is_empty() && (ev.links.is_empty() || self.n_weights < 4) {
+        if ev.hits.is_empty() && ev.beam_cells.is_empty() && (ev.links.is_empty() || self.n_weights < 4) {
             self.last = Estimate { updated: false, ..self.last };
             return self.last;
         }

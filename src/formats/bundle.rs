@@ -312,7 +312,8 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
     let mut inflated = Vec::new();
     let mut z = flate2::read::ZlibDecoder::new(body).take(MAX_INFLATED + 1);
     if let Err(e) = z.read_to_end(&mut inflated) {
-        let kind = if e.kind() == std::io::ErrorKind::UnexpectedEof { ErrorKind::Truncated } else { ErrorKind::Corrupt };
+        let kind =
+            if e.kind() == std::io::ErrorKind::UnexpectedEof { ErrorKind::Truncated } else { ErrorKind::Corrupt };
         return Err(FormatError::new(
             name,
             At::Byte(HEADER_LEN as u64),
@@ -407,7 +408,7 @@ mod tests {
             xy: None,
         };
         // Whole millimetres (as a scanner reports), then arbitrary floats, then an empty scan.
-        d.scans.push(scan(vec![3.141, 3.142, 0.0, 29.999, 0.001]));
+        d.scans.push(scan(vec![4.321, 4.322, 0.0, 29.999, 0.001]));
         d.scans.push(scan(vec![1.0 / 3.0, f32::MAX, -0.0, f32::MIN_POSITIVE]));
         d.scans.push(scan(vec![]));
         let b = write(&d);
@@ -418,8 +419,8 @@ mod tests {
         }
         // A scan in millimetres takes about a byte a beam before compression.
         let mut block = Vec::new();
-        encode_ranges(&[3.141, 3.142, 3.140], &mut block);
-        assert_eq!(block, vec![3, 0, 0x8a, 0x31, 2, 3]); // 3141 mm, +1, −2
+        encode_ranges(&[4.321, 4.322, 4.320], &mut block);
+        assert_eq!(block, vec![3, 0, 0xc2, 0x43, 2, 3]); // 4321 mm, +1, −2
     }
 
     #[test]

@@ -61,6 +61,7 @@ impl Rect {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn lrs_scan(
     t: f64,
     node: u16,
