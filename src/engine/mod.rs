@@ -71,6 +71,8 @@ pub struct EngineConfig {
     pub indoor_filter: FilterParams,
     pub surface: SurfaceParams,
     pub checkpoint_every: usize,
+    /// Windows between refreshes of the map the weight filter and anti-aliasing score against.
+    pub prior_every: usize,
     pub seed: u64,
 }
 
@@ -112,6 +114,7 @@ impl EngineConfig {
             "smooth.half_window_s" => self.window.smooth.half_window_s = num()?,
             "window.max_gap_s" => self.window.max_gap_s = num()?,
             "max_step_m" => self.max_step_m = num()?,
+            "prior_every" => self.prior_every = num()? as usize,
             _ => return Err(format!("unknown parameter {key:?}")),
         }
         self.indoor_filter = FilterParams { particles: self.indoor_filter.particles, ..self.filter };
@@ -154,6 +157,7 @@ impl EngineConfig {
             indoor_filter,
             surface: SurfaceParams::default(),
             checkpoint_every,
+            prior_every: 4,
             seed: 1,
         })
     }
@@ -200,6 +204,9 @@ pub struct Engine {
     indoor: WeightFilter,
     previous: Vec<Option<PositionLog>>,
     rng: Rng,
+    /// The layers and scales the filter and anti-aliasing score against, refreshed every
+    /// `prior_every` windows.
+    prior: Option<(LayerSet, [f64; 4], [f64; 2])>,
 }
 
 impl Engine {
@@ -222,6 +229,7 @@ impl Engine {
             indoor,
             previous: Vec::new(),
             rng,
+            prior: None,
             config,
         }
     }
@@ -287,13 +295,25 @@ impl Engine {
         let method = self.config.method;
         let aa = method.anti_aliasing() && self.config.surface.enabled;
         let needs_map = method.adaptive() || aa;
-        let prior = needs_map.then(|| LayerSet::from_impulses(self.config.grid, &self.head, &self.kernels));
-        let (prior_scales, prior_indoor_scales) = self.scales(&self.head);
+        // The map through window k − 1, or a few windows older: convolving every window costs
+        // more than the rest of an ingest, and a map a few seconds old scores new logs as well
+        // (it is still built only from earlier logs). The schedule depends on k alone, so an
+        // engine that stops at k has the same prior as one that goes on.
+        if needs_map && (self.prior.is_none() || k.is_multiple_of(self.config.prior_every.max(1))) {
+            let (s, si) = self.scales(&self.head);
+            self.prior = Some((LayerSet::from_impulses(self.config.grid, &self.head, &self.kernels), s, si));
+        }
+        let prior_state = if needs_map { self.prior.take() } else { None };
+        let prior = prior_state.as_ref().map(|p| &p.0);
+        let (prior_scales, prior_indoor_scales) = match &prior_state {
+            Some((_, s, si)) => (*s, *si),
+            None => self.scales(&self.head),
+        };
 
         // Weights W^k: estimated from this window's logs against the map through k − 1.
         let (mut out_est, mut in_est) = (self.outdoor.last(), self.indoor.last());
         if method.adaptive()
-            && let Some(prior) = &prior
+            && let Some(prior) = prior
         {
             let (ev_out, ev_in) = self.evidence(drill, window, prior, &prior_scales, &prior_indoor_scales);
             out_est = self.outdoor.update(&ev_out);
@@ -302,7 +322,7 @@ impl Engine {
 
         // Surface anti-aliasing against the prior map with this window's weights.
         let mut placements = Vec::new();
-        if aa && let Some(prior) = &prior {
+        if aa && let Some(prior) = prior {
             let (w, wi) = if method.adaptive() {
                 raw_weights(&out_est, &in_est, &prior_scales, &prior_indoor_scales)
             } else {
@@ -312,6 +332,7 @@ impl Engine {
             placements = self.place_scans(drill, window, &field);
         }
 
+        self.prior = prior_state;
         self.label_window(drill, window, &placements);
         let delta = self.delta.finish();
         if k.is_multiple_of(self.config.checkpoint_every.max(1)) {

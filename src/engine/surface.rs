@@ -116,35 +116,41 @@ pub fn place_scan(
     }
     let sigma = sigma_m.max(grid.cell_m * 0.25);
     let max_shift = params.max_shift_m.min(2.0 * sigma).max(grid.cell_m * 0.5);
-    let n = normals.len() as f64;
     let d0 = params.d0_m as f32;
+    // The coarse pass scores every fourth normal (a quarter of the work); the fine pass and the
+    // verdict use them all.
+    let sparse: Vec<HitNormal> = normals.iter().step_by(4).copied().collect();
     // Log posterior of a pose: the agreement likelihood plus the log error densities.
-    let score = |shift: [f64; 2], turn: f64| {
-        let a = pose_agreement(grid, field, normals, xy, shift, turn, d0);
+    let score_with = |hits: &[HitNormal], shift: [f64; 2], turn: f64| {
+        let n = hits.len() as f64;
+        let a = pose_agreement(grid, field, hits, xy, shift, turn, d0);
         let log_prior = -(shift[0] * shift[0] + shift[1] * shift[1]) / (2.0 * sigma * sigma)
             - (turn * turn) / (2.0 * params.heading_sigma_rad * params.heading_sigma_rad);
         (params.beta * n * (a - 1.0) + log_prior, a)
     };
+    let score = |shift: [f64; 2], turn: f64| score_with(normals, shift, turn);
+    let coarse_score = |shift: [f64; 2], turn: f64| score_with(&sparse, shift, turn);
     let steps = |max: f64, step: f64| -> Vec<f64> {
         let n = (max / step).floor() as i64;
         (-n..=n).map(|i| i as f64 * step).collect()
     };
-    let mut best = ([0.0, 0.0], 0.0, score([0.0, 0.0], 0.0));
     let coarse_step = params.coarse_step_m.min(max_shift);
     let mut coarse = Vec::new();
+    let mut centre = ([0.0, 0.0], 0.0, coarse_score([0.0, 0.0], 0.0));
     for &dx in &steps(max_shift, coarse_step) {
         for &dy in &steps(max_shift, coarse_step) {
             for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
-                let s = score([dx, dy], dt);
-                coarse.push(([dx, dy], s.0));
-                if s.0 > best.2.0 {
-                    best = ([dx, dy], dt, s);
+                let s = coarse_score([dx, dy], dt);
+                // Rivals are judged at full resolution below, so keep the coarse scores scaled.
+                coarse.push(([dx, dy], dt, s.0));
+                if s.0 > centre.2.0 {
+                    centre = ([dx, dy], dt, s);
                 }
             }
         }
     }
     let (fine, fine_turn) = (coarse_step / 4.0, params.coarse_turn_rad / 3.0);
-    let centre = best;
+    let mut best = (centre.0, centre.1, score(centre.0, centre.1));
     for i in -2..=2 {
         for j in -2..=2 {
             for t in -1..=1 {
@@ -160,11 +166,12 @@ pub fn place_scan(
     let (shift, turn, (log_post, agreement)) = best;
     // A pose is only trusted when it is clearly better than every pose well away from it: a
     // straight wall, or two similar walls, fit many poses equally and say nothing about which.
+    // The strongest coarse pose well away from the best, re-scored with every normal.
     let rival = coarse
         .iter()
-        .filter(|(s, _)| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m)
-        .map(|&(_, lp)| lp)
-        .fold(f64::NEG_INFINITY, f64::max);
+        .filter(|(s, _, _)| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m)
+        .max_by(|a, b| a.2.total_cmp(&b.2))
+        .map_or(f64::NEG_INFINITY, |&(s, t, _)| score(s, t).0);
     let margin = log_post - rival;
     (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement))
 }
