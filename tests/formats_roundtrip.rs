@@ -177,3 +177,25 @@ fn regenerate() {
     let name = format!("example-v{}.rmap", bundle::VERSION);
     std::fs::write(dir.join(name), bundle::write(&load(example_files()))).unwrap();
 }
+
+#[test]
+fn a_carmen_log_keeps_its_scan_poses_through_a_folder() {
+    // The Intel log: 910 scans, each with the robot's own pose; written as a folder and read
+    // back, every position is the same bits. Headings are written in degrees, and not every
+    // f64 of radians is the conversion of some f64 of degrees, so a heading may come back one
+    // or two units in the last place off (1e-12 rad is far below anything a scanner resolves).
+    let path = root().join("../shared/data/real/intel-corrected.log.gz");
+    let bytes = std::fs::read(&path).unwrap();
+    let original =
+        formats::load_files(vec![("intel-corrected.log.gz".into(), bytes)], &Limits::default()).unwrap().drill;
+    assert_eq!(original.scans.len(), 910);
+    assert!(original.scans.iter().all(|s| s.xy.is_some()));
+    let folder = formats::folder::write(&original);
+    let back = formats::load_files(folder, &Limits::default()).unwrap().drill;
+    assert_eq!(back.scans.len(), original.scans.len());
+    for (i, (a, b)) in original.scans.iter().zip(&back.scans).enumerate() {
+        assert_eq!((a.t_s, a.xy, &a.ranges_m), (b.t_s, b.xy, &b.ranges_m), "scan {i}");
+        assert!((a.yaw_rad - b.yaw_rad).abs() < 1e-12, "scan {i}: yaw {} / {}", a.yaw_rad, b.yaw_rad);
+    }
+    assert_eq!(back.fixes, original.fixes);
+}

@@ -4,9 +4,8 @@
 //! Numbers are written so that reading the folder gives back exactly the same drill: `f64`
 //! and `f32` in Rust's shortest round-trip form, beacon times as whole milliseconds, and
 //! angles (stored in radians, written in degrees) with the shortest decimal whose conversion
-//! back to radians is the stored value. A scan's own pose ([`Scan::xy`], set by CARMEN logs)
-//! has no column: the folder places scans at the node's position, which for those logs is a
-//! fix at the same time and place.
+//! back to radians is the stored value. When any scan has its own pose ([`Scan::xy`], set by
+//! CARMEN logs), `scans.csv` gets the optional `x,y` columns.
 
 use std::fmt::Write as _;
 
@@ -78,7 +77,7 @@ fn beacons_csv(d: &Drill) -> Vec<u8> {
     s.into_bytes()
 }
 
-fn scan_row(d: &Drill, s: &Scan, out: &mut String) {
+fn scan_row(d: &Drill, s: &Scan, with_pose: bool, out: &mut String) {
     let _ = write!(
         out,
         "{},{},{},{},{},{},{},",
@@ -96,14 +95,24 @@ fn scan_row(d: &Drill, s: &Scan, out: &mut String) {
         }
         let _ = write!(out, "{r}");
     }
+    if with_pose {
+        match s.xy {
+            Some([x, y]) => {
+                let _ = write!(out, ",{x},{y}");
+            }
+            None => out.push_str(",,"),
+        }
+    }
     out.push('\n');
 }
 
 fn scans_csv(d: &Drill) -> Vec<u8> {
-    let mut s = tables::SCANS_HEADER.join(",");
+    // The pose columns only when a scan has its own pose, so ordinary drills keep the short form.
+    let with_pose = d.scans.iter().any(|s| s.xy.is_some());
+    let mut s = if with_pose { tables::SCANS_HEADER_POSE.join(",") } else { tables::SCANS_HEADER.join(",") };
     s.push('\n');
     for scan in &d.scans {
-        scan_row(d, scan, &mut s);
+        scan_row(d, scan, with_pose, &mut s);
     }
     s.into_bytes()
 }

@@ -21,6 +21,10 @@ pub const POSITIONS_LATLON: [&str; 5] = ["t", "node", "lat", "lon", "indoor"];
 pub const BEACONS_HEADER: [&str; 4] = ["t", "sender", "seq", "receiver"];
 pub const SCANS_HEADER: [&str; 8] =
     ["t", "node", "yaw_deg", "pitch_deg", "roll_deg", "angle_min_deg", "angle_step_deg", "ranges"];
+/// `scans.csv` with the scanner's own position (local metres), for logs that carry a pose per
+/// scan (CARMEN); an empty pair places the scan at the node's position like the short header.
+pub const SCANS_HEADER_POSE: [&str; 10] =
+    ["t", "node", "yaw_deg", "pitch_deg", "roll_deg", "angle_min_deg", "angle_step_deg", "ranges", "x", "y"];
 
 /// Reads the header of a table and hands every data row (line number, fields) to `row`,
 /// which returns `Err` to skip the row.
@@ -285,9 +289,32 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
     let mut without_scanner: Vec<NodeId> = Vec::new();
     each_row(
         file,
-        &[&SCANS_HEADER],
+        &[&SCANS_HEADER, &SCANS_HEADER_POSE],
         |_, line, f| {
-            let [t, node, yaw, pitch, roll, amin, astep, ranges] = f else { return Ok(()) };
+            let (t, node, yaw, pitch, roll, amin, astep, ranges, pose) = match f {
+                [t, node, yaw, pitch, roll, amin, astep, ranges] => {
+                    (t, node, yaw, pitch, roll, amin, astep, ranges, None)
+                }
+                [t, node, yaw, pitch, roll, amin, astep, ranges, x, y] => {
+                    (t, node, yaw, pitch, roll, amin, astep, ranges, Some((x, y)))
+                }
+                _ => return Ok(()),
+            };
+            let xy = match pose {
+                None => None,
+                Some((x, y)) if x.is_empty() && y.is_empty() => None,
+                Some((x, y)) if !x.is_empty() && !y.is_empty() => {
+                    Some([text::parse_f64(&name, line, "x", x)?, text::parse_f64(&name, line, "y", y)?])
+                }
+                Some(_) => {
+                    return Err(FormatError::line(
+                        &name,
+                        line,
+                        ErrorKind::BadValue,
+                        "columns \"x\" and \"y\": give both, or leave both empty to place the scan at the node",
+                    ));
+                }
+            };
             let t_s = text::parse_f64(&name, line, "t", t)?;
             let id = asm.row_node(&index, &name, line, "node", node)?;
             let deg = |col: &str, v: &str| text::parse_f64(&name, line, col, v);
@@ -300,7 +327,7 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
                 angle_min_rad: deg("angle_min_deg", amin)?.to_radians(),
                 angle_step_rad: deg("angle_step_deg", astep)?.to_radians(),
                 ranges_m: parse_ranges(&name, line, ranges)?,
-                xy: None,
+                xy,
             };
             clock.check(&name, line, node, id, t_s)?;
             if asm.drill.nodes.get(usize::from(id)).is_some_and(|n| !n.lrs) && !without_scanner.contains(&id) {
