@@ -88,7 +88,7 @@ fn yaml_string(s: &str) -> String {
 }
 
 /// A minimal PNG writer: signature, IHDR (8-bit grey), one zlib IDAT, IEND.
-fn grey_png(width: usize, height: usize, rows: &[u8]) -> Vec<u8> {
+pub fn grey_png(width: usize, height: usize, rows: &[u8]) -> Vec<u8> {
     let mut raw = Vec::with_capacity(rows.len() + height);
     for row in rows.chunks(width.max(1)).take(height) {
         raw.push(0); // filter type None
@@ -96,10 +96,7 @@ fn grey_png(width: usize, height: usize, rows: &[u8]) -> Vec<u8> {
     }
     let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
     // Writing into a Vec cannot fail.
-    let idat = match z.write_all(&raw).and_then(|()| z.finish()) {
-        Ok(bytes) => bytes,
-        Err(_) => Vec::new(),
-    };
+    let idat: Vec<u8> = z.write_all(&raw).and_then(|()| z.finish()).unwrap_or_default();
     let mut ihdr = Vec::with_capacity(13);
     ihdr.extend_from_slice(&(width as u32).to_be_bytes());
     ihdr.extend_from_slice(&(height as u32).to_be_bytes());

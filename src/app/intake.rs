@@ -1,0 +1,195 @@
+//! Files on their way into the viewer. Drops, the browser's file picker and typed paths all end
+//! as one [`Delivery`] of in-memory `(name, bytes)` files on a channel that the viewer polls
+//! each frame, because the browser reads files asynchronously. The names and bytes then go to
+//! [`crate::formats::load_files`] or [`crate::formats::add_files`], the same readers the
+//! command line uses.
+
+use egui::{DroppedFileHandle, HoveredFile};
+use std::sync::mpsc::{Receiver, Sender, channel};
+
+/// Files that arrived together (one drop, one pick), or why they could not be read.
+#[derive(Debug)]
+pub enum Delivery {
+    Files(Vec<(String, Vec<u8>)>),
+    Failed(String),
+}
+
+#[derive(Debug)]
+pub struct Intake {
+    tx: Sender<Delivery>,
+    rx: Receiver<Delivery>,
+    /// Drops being read and not delivered yet (the picker is not counted: a dismissed file
+    /// dialog never reports back).
+    outstanding: usize,
+}
+
+impl Default for Intake {
+    fn default() -> Self {
+        let (tx, rx) = channel();
+        Intake { tx, rx, outstanding: 0 }
+    }
+}
+
+impl Intake {
+    pub fn sender(&self) -> Sender<Delivery> {
+        self.tx.clone()
+    }
+
+    /// Whether files are still being read.
+    pub fn waiting(&self) -> bool {
+        self.outstanding > 0
+    }
+
+    /// Everything delivered since the last frame.
+    pub fn poll(&mut self) -> Vec<Delivery> {
+        let got: Vec<Delivery> = self.rx.try_iter().collect();
+        self.outstanding = self.outstanding.saturating_sub(got.len());
+        got
+    }
+
+    /// Reads the files of one drop (natively now, in the browser asynchronously).
+    pub fn take_dropped(&mut self, ctx: &egui::Context, files: Vec<DroppedFileHandle>) {
+        if files.is_empty() {
+            return;
+        }
+        self.outstanding += 1;
+        read_dropped(ctx, files, self.tx.clone());
+    }
+
+    /// Reads a file or a drill folder at a typed path (native only).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn read_path(&mut self, path: &str) {
+        let path = std::path::Path::new(path.trim());
+        let delivery = match crate::cli::load::read_path_files(path, &crate::formats::Limits::default()) {
+            Ok(files) if files.is_empty() => Delivery::Failed(format!("{}: the folder is empty", path.display())),
+            Ok(files) if path.is_dir() => {
+                let dir = path.file_name().map_or_else(|| "drill".to_string(), |n| n.to_string_lossy().into_owned());
+                Delivery::Files(files.into_iter().map(|(n, b)| (format!("{dir}/{n}"), b)).collect())
+            }
+            Ok(files) => Delivery::Files(files),
+            Err(e) => Delivery::Failed(format!("{e:#}")),
+        };
+        self.outstanding += 1;
+        let _ = self.tx.send(delivery);
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<Delivery>) {
+    let mut out = Vec::new();
+    let mut failed = None;
+    for f in &files {
+        let path = f.path().to_path_buf();
+        if path.is_dir() {
+            let dir = path.file_name().map_or_else(|| "drill".to_string(), |n| n.to_string_lossy().into_owned());
+            match crate::cli::load::read_path_files(&path, &crate::formats::Limits::default()) {
+                Ok(inner) => out.extend(inner.into_iter().map(|(n, b)| (format!("{dir}/{n}"), b))),
+                Err(e) => failed = Some(format!("{e:#}")),
+            }
+            continue;
+        }
+        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        match f.bytes() {
+            Ok(bytes) => out.push((name, bytes)),
+            Err(e) => failed = Some(format!("{name}: cannot read the file: {e}")),
+        }
+    }
+    let _ = tx.send(match failed {
+        Some(e) => Delivery::Failed(e),
+        None => Delivery::Files(out),
+    });
+    ctx.request_repaint();
+}
+
+#[cfg(target_arch = "wasm32")]
+fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<Delivery>) {
+    let ctx = ctx.clone();
+    wasm_bindgen_futures::spawn_local(async move {
+        let mut out = Vec::new();
+        let mut failed = None;
+        for f in &files {
+            let name = f
+                .path()
+                .file_name()
+                .map_or_else(|| f.path().display().to_string(), |n| n.to_string_lossy().into_owned());
+            match f.bytes_async().await {
+                Ok(bytes) => out.push((name, bytes)),
+                Err(e) => failed = Some(format!("{name}: the browser could not read the file: {e}")),
+            }
+        }
+        let _ = tx.send(match failed {
+            Some(e) => Delivery::Failed(e),
+            None => Delivery::Files(out),
+        });
+        ctx.request_repaint();
+    });
+}
+
+/// What a drop would start, from what the browser or the window system tells about the files
+/// being dragged (names natively, often only media types in a browser).
+pub fn describe_hover(files: &[HoveredFile], drill_open: bool, add_to_open: bool) -> String {
+    let names: Vec<String> = files
+        .iter()
+        .filter_map(|f| f.path.as_ref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().to_lowercase()))
+        .collect();
+    let mimes: Vec<&str> = files.iter().map(|f| f.mime.as_str()).filter(|m| !m.is_empty()).collect();
+    let n = files.len();
+    let count = if n == 1 { "1 file".to_string() } else { format!("{n} files") };
+    let has = |ext: &str| names.iter().any(|f| f.ends_with(ext));
+    let kind = if has(".rmap") {
+        "a .rmap bundle"
+    } else if has(".zip") || mimes.iter().any(|m| m.contains("zip")) {
+        "a zipped drill folder"
+    } else if names.iter().any(|f| f == "drill.json") {
+        "a drill folder"
+    } else if has(".gpx") || has(".nmea") || mimes.iter().any(|m| m.contains("gpx")) {
+        "GPS logs"
+    } else if has(".clf") || has(".log") || has(".gz") {
+        "CARMEN laser logs"
+    } else if names.is_empty() {
+        "drill files"
+    } else {
+        "files"
+    };
+    let starts_new =
+        !(drill_open && add_to_open) || matches!(kind, "a .rmap bundle" | "a zipped drill folder" | "a drill folder");
+    let action = if starts_new { "open as a new drill" } else { "add to the open drill" };
+    format!("Drop {count} ({kind}) to {action}")
+}
+
+/// Whether a set of files would start a drill of its own rather than add to the open one.
+pub fn starts_drill(names: &[String]) -> bool {
+    names.iter().any(|n| {
+        let n = n.to_lowercase();
+        n.ends_with(".rmap") || n.ends_with(".zip") || n.rsplit('/').next() == Some("drill.json")
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hovered(name: &str) -> HoveredFile {
+        HoveredFile { path: Some(name.into()), mime: String::new() }
+    }
+
+    #[test]
+    fn the_hover_says_what_a_drop_starts() {
+        assert_eq!(
+            describe_hover(&[hovered("/x/field-b.rmap")], true, true),
+            "Drop 1 file (a .rmap bundle) to open as a new drill"
+        );
+        assert_eq!(
+            describe_hover(&[hovered("a.gpx"), hovered("b.gpx")], true, true),
+            "Drop 2 files (GPS logs) to add to the open drill"
+        );
+        assert_eq!(
+            describe_hover(&[hovered("drill.json"), hovered("positions.csv")], true, true),
+            "Drop 2 files (a drill folder) to open as a new drill"
+        );
+        let web = HoveredFile { path: None, mime: "application/zip".into() };
+        assert_eq!(describe_hover(&[web], false, false), "Drop 1 file (a zipped drill folder) to open as a new drill");
+        assert!(starts_drill(&["d/drill.json".into()]));
+        assert!(!starts_drill(&["n01.gpx".into()]));
+    }
+}

@@ -1,0 +1,186 @@
+//! What happened in the shown window, drawn over the map: the nodes' positions (LRS nodes as
+//! squares, the others as discs; indoor positions as rings), their recent trails, the LRS
+//! scans of the window (Section III-C's L logs), the beacon links of its C logs (heard and not
+//! heard in two colours) and the scans that surface anti-aliasing placed (IV-D).
+
+use super::map_view::ScreenFromWorld;
+use crate::drill::{NodeInfo, Scan};
+use crate::engine::likelihood::{Beam, LrsParams};
+use crate::engine::{Placement, Window};
+use egui::{Color32, Painter, Pos2, Rect, Shape, Stroke, StrokeKind, vec2};
+use serde::{Deserialize, Serialize};
+
+pub const LRS_NODE: Color32 = Color32::from_rgb(240, 120, 0);
+pub const PLAIN_NODE: Color32 = Color32::from_rgb(20, 110, 220);
+pub const HEARD: Color32 = Color32::from_rgb(0, 150, 70);
+pub const NOT_HEARD: Color32 = Color32::from_rgb(215, 40, 60);
+pub const SCAN_HIT: Color32 = Color32::from_rgb(255, 150, 0);
+pub const PLACED: Color32 = Color32::from_rgb(200, 0, 200);
+
+/// At most this many beams of a scan are drawn (a 1081-beam sweep is drawn every other beam).
+const MAX_BEAMS_DRAWN: usize = 540;
+
+/// Which overlays are on; persisted with the layers.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OverlaySettings {
+    pub nodes: bool,
+    pub labels: bool,
+    pub trails: bool,
+    /// How many windows of trail to draw behind each node.
+    pub trail_windows: usize,
+    pub scans: bool,
+    pub links: bool,
+    pub placements: bool,
+}
+
+impl Default for OverlaySettings {
+    fn default() -> Self {
+        OverlaySettings {
+            nodes: true,
+            labels: true,
+            trails: true,
+            trail_windows: 30,
+            scans: true,
+            links: false,
+            placements: false,
+        }
+    }
+}
+
+/// What the overlays of window k need.
+#[derive(Clone, Copy, Debug)]
+pub struct OverlayData<'a> {
+    pub nodes: &'a [NodeInfo],
+    pub scans: &'a [Scan],
+    pub windows: &'a [Window],
+    pub k: usize,
+    pub placements: &'a [Placement],
+    pub lrs: LrsParams,
+    /// Steps longer than this between windows are glitches, not walks: the trail breaks.
+    pub max_step_m: f64,
+}
+
+fn hit_points(scan: &Scan, xy: [f64; 2], yaw_rad: f64, lrs: &LrsParams, tf: &ScreenFromWorld) -> Vec<Pos2> {
+    let stride = scan.ranges_m.len().div_ceil(MAX_BEAMS_DRAWN).max(1);
+    scan.ranges_m
+        .iter()
+        .enumerate()
+        .step_by(stride)
+        .filter_map(|(j, &r)| match lrs.classify(r) {
+            Beam::Hit(d) => {
+                let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+                Some(tf.pos([xy[0] + d * a.cos(), xy[1] + d * a.sin()]))
+            }
+            Beam::Clear | Beam::Invalid => None,
+        })
+        .filter(|p| tf.rect.expand(4.0).contains(*p))
+        .collect()
+}
+
+fn dots(painter: &Painter, points: &[Pos2], colour: Color32, size: f32) {
+    for &p in points {
+        painter.rect_filled(Rect::from_center_size(p, vec2(size, size)), 0.0, colour);
+    }
+}
+
+fn node_colour(node: Option<&NodeInfo>) -> Color32 {
+    if node.is_some_and(|n| n.lrs) { LRS_NODE } else { PLAIN_NODE }
+}
+
+pub fn draw_overlays(painter: &Painter, tf: &ScreenFromWorld, data: &OverlayData<'_>, settings: &OverlaySettings) {
+    let Some(window) = data.windows.get(data.k) else { return };
+    if settings.links {
+        for log in &window.comms {
+            let a = tf.pos(log.from);
+            for link in &log.links {
+                let b = tf.pos(link.to);
+                if link.heard {
+                    painter.line_segment([a, b], Stroke::new(1.5, HEARD.gamma_multiply(0.8)));
+                } else {
+                    painter.extend(Shape::dashed_line(
+                        &[a, b],
+                        Stroke::new(1.5, NOT_HEARD.gamma_multiply(0.8)),
+                        6.0,
+                        4.0,
+                    ));
+                }
+            }
+        }
+    }
+    if settings.trails && settings.trail_windows > 0 {
+        let first = data.k.saturating_sub(settings.trail_windows);
+        for node in 0..window.positions.len() {
+            let colour = node_colour(data.nodes.get(node)).gamma_multiply(0.6);
+            let mut run: Vec<Pos2> = Vec::new();
+            let mut last: Option<[f64; 2]> = None;
+            for w in data.windows.get(first..=data.k).unwrap_or_default() {
+                match w.positions.get(node).copied().flatten() {
+                    Some(p) if last.is_none_or(|l| (p.xy[0] - l[0]).hypot(p.xy[1] - l[1]) <= data.max_step_m) => {
+                        run.push(tf.pos(p.xy));
+                        last = Some(p.xy);
+                    }
+                    other => {
+                        if run.len() > 1 {
+                            painter.add(Shape::line(std::mem::take(&mut run), Stroke::new(2.0, colour)));
+                        }
+                        run.clear();
+                        last = other.map(|p| p.xy);
+                        if let Some(p) = other {
+                            run.push(tf.pos(p.xy));
+                        }
+                    }
+                }
+            }
+            if run.len() > 1 {
+                painter.add(Shape::line(run, Stroke::new(2.0, colour)));
+            }
+        }
+    }
+    if settings.scans {
+        for log in &window.lrs {
+            let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
+            let Some(scan) = data.scans.get(pose.scan) else { continue };
+            dots(painter, &hit_points(scan, pose.xy, pose.yaw_rad, &data.lrs, tf), SCAN_HIT, 3.0);
+        }
+    }
+    if settings.placements {
+        for p in data.placements {
+            let Some(scan) = data.scans.get(p.scan) else { continue };
+            dots(painter, &hit_points(scan, p.xy, p.yaw_rad, &data.lrs, tf), PLACED, 3.0);
+            let at = tf.pos(p.xy);
+            painter.circle_stroke(at, 5.0, Stroke::new(1.5, PLACED));
+        }
+    }
+    if settings.nodes {
+        for (node, pos) in window.positions.iter().enumerate() {
+            let Some(pos) = pos else { continue };
+            let info = data.nodes.get(node);
+            let colour = node_colour(info);
+            let at = tf.pos(pos.xy);
+            if !tf.rect.expand(20.0).contains(at) {
+                continue;
+            }
+            let fill = if pos.indoor { Color32::WHITE } else { colour };
+            if info.is_some_and(|n| n.lrs) {
+                let r = Rect::from_center_size(at, vec2(11.0, 11.0));
+                painter.rect_filled(r, 1.0, fill);
+                painter.rect_stroke(r, 1.0, Stroke::new(2.5, colour), StrokeKind::Middle);
+            } else {
+                painter.circle_filled(at, 5.5, fill);
+                painter.circle_stroke(at, 5.5, Stroke::new(2.5, colour));
+            }
+            if settings.labels
+                && let Some(n) = info
+            {
+                painter.text(
+                    at + vec2(8.0, -8.0),
+                    egui::Align2::LEFT_BOTTOM,
+                    &n.name,
+                    egui::FontId::proportional(12.0),
+                    Color32::from_gray(20),
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,532 @@
+//! The viewer's state and its frame: files in, work slices for the engines, the snapshot of
+//! the shown window (computed only when the window or the method changes), the panels, and
+//! the commands the widgets emitted, applied once at the end of the frame. The layout is in
+//! [`super::layout`], saving in [`super::save`].
+
+use super::command::Command;
+use super::intake::{Delivery, Intake, starts_drill};
+use super::map_view::{ImageKey, MapTextures, MapView};
+use super::session::{Session, Work};
+use super::settings::Settings;
+use super::time_control::{TimeCommand, TimeControl};
+use crate::drill::Drill;
+use crate::engine::{Method, Snapshot};
+use crate::formats::{self, Limits};
+use web_time::{Duration, Instant};
+
+/// Ingest work per frame: at 8 ms of engine time a 60 Hz display keeps its frame rate.
+pub const FRAME_BUDGET: Duration = Duration::from_millis(8);
+
+/// When frames are slow anyway (a software renderer, a busy machine), fusing may take up to a
+/// sixth of a frame, but never more than this; at 30 fps and faster it keeps to 8 ms.
+const SLOW_FRAME_BUDGET: Duration = Duration::from_millis(30);
+
+/// The time fusing may take in a frame of `frame_s` seconds.
+pub fn ingest_budget(frame_s: f32) -> Duration {
+    let sixth_us = if frame_s.is_finite() { (frame_s.clamp(0.0, 4.0) * (1e6 / 6.0)) as u64 } else { 0 };
+    Duration::from_micros(sixth_us).clamp(FRAME_BUDGET, SLOW_FRAME_BUDGET)
+}
+
+/// While the view follows a drill that is still being ingested, the map is refreshed at most
+/// this often, so that the budget goes to ingesting.
+const FOLLOW_REFRESH_S: f64 = 0.1;
+
+/// A file set waits one frame before it is read, so the progress bar says so first.
+#[derive(Debug)]
+struct Queued {
+    files: Vec<(String, Vec<u8>)>,
+    shown: bool,
+}
+
+/// The rate of frames, smoothed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    pub fps: f32,
+    /// Windows ingested in the last frame.
+    pub ingested: usize,
+    /// Milliseconds of the last frames spent ingesting, and in the rest of the viewer's frame
+    /// (snapshot, images, layout; not the GPU), smoothed.
+    pub ingest_ms: f32,
+    pub ui_ms: f32,
+}
+
+#[derive(Debug)]
+pub struct ViewerApp {
+    pub(super) settings: Settings,
+    pub(super) session: Option<Session>,
+    /// The drill that was open before the one now loading; Cancel goes back to it.
+    pub(super) previous: Option<(Session, TimeControl)>,
+    /// A new drill is being fused for the first time (Cancel applies).
+    pub(super) loading: bool,
+    /// Changes whenever `session` is replaced, so that cached images are redrawn.
+    pub(super) generation: u64,
+    pub(super) time: TimeControl,
+    pub(super) view: MapView,
+    pub(super) textures: MapTextures,
+    pub(super) snapshot: Option<(ImageKey, Snapshot)>,
+    snapshot_at: Option<Instant>,
+    pub(super) intake: Intake,
+    queued: Option<Queued>,
+    pub(super) error: Option<String>,
+    pub(super) warnings: Vec<String>,
+    pub(super) status: Option<String>,
+    pub(super) pinned: Option<usize>,
+    pub(super) hovered: Option<usize>,
+    pub(super) commands: Vec<Command>,
+    pub(super) frame: FrameStats,
+    style_done: bool,
+    /// Native: the path typed into "Open…", whether that field shows, and the folder saves go to.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(super) path_text: String,
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(super) path_open: bool,
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(super) save_dir: String,
+    #[cfg(target_arch = "wasm32")]
+    pub(super) picker: Option<super::web::FilePicker>,
+}
+
+impl ViewerApp {
+    /// The viewer as eframe starts it: settings from storage, optionally on a drill.
+    pub fn new(cc: &eframe::CreationContext<'_>, initial: Option<(String, Drill)>) -> ViewerApp {
+        let settings = cc
+            .storage
+            .and_then(|s| eframe::get_value::<Settings>(s, Settings::KEY))
+            .map(Settings::normalised)
+            .unwrap_or_default();
+        ViewerApp::with_settings(settings, initial)
+    }
+
+    /// The viewer with these settings (tests start here, without eframe).
+    pub fn with_settings(settings: Settings, initial: Option<(String, Drill)>) -> ViewerApp {
+        let time = TimeControl::new(0, settings.playback);
+        let mut app = ViewerApp {
+            settings,
+            session: None,
+            previous: None,
+            loading: false,
+            generation: 0,
+            time,
+            view: MapView::default(),
+            textures: MapTextures::default(),
+            snapshot: None,
+            snapshot_at: None,
+            intake: Intake::default(),
+            queued: None,
+            error: None,
+            warnings: Vec::new(),
+            status: None,
+            pinned: None,
+            hovered: None,
+            commands: Vec::new(),
+            frame: FrameStats::default(),
+            style_done: false,
+            #[cfg(not(target_arch = "wasm32"))]
+            path_text: String::new(),
+            #[cfg(not(target_arch = "wasm32"))]
+            path_open: false,
+            #[cfg(not(target_arch = "wasm32"))]
+            save_dir: ".".to_string(),
+            #[cfg(target_arch = "wasm32")]
+            picker: None,
+        };
+        if let Some((name, drill)) = initial {
+            app.open_drill(name, drill, Vec::new());
+        }
+        app
+    }
+
+    // ---- what tests and the browser test read ----
+
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    pub fn session(&self) -> Option<&Session> {
+        self.session.as_ref()
+    }
+
+    pub fn time(&self) -> &TimeControl {
+        &self.time
+    }
+
+    /// The snapshot on screen and the method and window it belongs to.
+    pub fn shown(&self) -> Option<(Method, usize, &Snapshot)> {
+        self.snapshot.as_ref().map(|((_, m, k), s)| (*m, *k, s))
+    }
+
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    pub fn status(&self) -> Option<&str> {
+        self.status.as_deref()
+    }
+
+    /// A new drill is being read or fused for the first time (what Cancel stops).
+    pub fn loading(&self) -> bool {
+        self.loading || self.queued.is_some()
+    }
+
+    /// Files being read, parsed or ingested.
+    pub fn busy(&self) -> bool {
+        self.intake.waiting() || self.queued.is_some() || self.session.as_ref().is_some_and(Session::busy)
+    }
+
+    pub fn frame_stats(&self) -> FrameStats {
+        self.frame
+    }
+
+    /// Pushes a command as a widget would; applied at the end of the next frame.
+    pub fn push(&mut self, c: Command) {
+        self.commands.push(c);
+    }
+
+    // ---- loading ----
+
+    pub(super) fn open_drill(&mut self, name: String, drill: Drill, warnings: Vec<String>) {
+        match Session::new(name, drill, warnings, self.settings.method) {
+            Ok(session) => {
+                let total = session.total();
+                self.warnings = session.warnings.clone();
+                let playback = self.time.playback();
+                let old_time = std::mem::replace(&mut self.time, TimeControl::new(total, playback));
+                // Cancel goes back to the last drill that finished loading; one still loading
+                // is dropped.
+                if let Some(old) = self.session.replace(session)
+                    && !self.loading
+                {
+                    self.previous = Some((old, old_time));
+                }
+                self.loading = true;
+                self.replaced();
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    fn replaced(&mut self) {
+        self.generation += 1;
+        self.snapshot = None;
+        self.textures.clear();
+        self.pinned = None;
+        self.hovered = None;
+        self.view.fit_pending = true;
+    }
+
+    pub(super) fn cancel_load(&mut self) {
+        self.queued = None;
+        if self.loading {
+            self.loading = false;
+            match self.previous.take() {
+                Some((old, time)) => {
+                    self.session = Some(old);
+                    self.time = time;
+                }
+                None => {
+                    self.session = None;
+                    self.time = TimeControl::new(0, self.time.playback());
+                }
+            }
+            self.replaced();
+            self.status = Some("Loading cancelled".to_string());
+        }
+    }
+
+    fn receive(&mut self) {
+        for d in self.intake.poll() {
+            match d {
+                Delivery::Files(files) => self.queued = Some(Queued { files, shown: false }),
+                Delivery::Failed(e) => self.error = Some(e),
+            }
+        }
+        let Some(q) = &mut self.queued else { return };
+        if !q.shown {
+            q.shown = true;
+            return;
+        }
+        let Some(q) = self.queued.take() else { return };
+        self.parse(q.files);
+    }
+
+    /// Reads the files into a new drill, or into the open one when they only add to it.
+    fn parse(&mut self, files: Vec<(String, Vec<u8>)>) {
+        let names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
+        let limits = Limits::default();
+        let only_tables = names.iter().all(|n| n.to_lowercase().ends_with(".csv"));
+        let add = !starts_drill(&names) && (self.settings.add_to_open || only_tables);
+        match (&self.session, add) {
+            (Some(s), true) => match formats::add_files(&s.drill, files, &limits) {
+                Ok(l) => {
+                    let name = s.name.clone();
+                    self.open_drill(name, l.drill, l.warnings);
+                }
+                Err(e) => self.error = Some(e.to_string()),
+            },
+            _ => match formats::load_files(files, &limits) {
+                Ok(l) => {
+                    let name =
+                        if l.drill.config.name.is_empty() { names.join(", ") } else { l.drill.config.name.clone() };
+                    self.open_drill(name, l.drill, l.warnings);
+                }
+                Err(e) => self.error = Some(e.to_string()),
+            },
+        }
+    }
+
+    // ---- the work of a frame ----
+
+    fn work(&mut self) {
+        let method = self.settings.method;
+        let Some(s) = &mut self.session else { return };
+        let budget = ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 });
+        let start = Instant::now();
+        let mut n = 0;
+        // At least one window a frame; then another only if one more like the last fits.
+        loop {
+            let t = Instant::now();
+            if s.step(method) == Work::Idle {
+                break;
+            }
+            n += 1;
+            if start.elapsed() + t.elapsed() >= budget {
+                break;
+            }
+        }
+        self.frame.ingested = n;
+        if self.loading && s.complete(method) {
+            self.loading = false;
+            self.previous = None;
+        }
+        self.time.set_available(s.available());
+    }
+
+    /// The method and window to show: the selected method once it has reached the window,
+    /// meanwhile the one already on screen.
+    pub(super) fn source(&self) -> Option<(Method, usize)> {
+        let s = self.session.as_ref()?;
+        let k = self.time.window();
+        let selected = self.settings.method;
+        if s.done(selected) > k {
+            return Some((selected, k));
+        }
+        if let Some(((_, m, _), _)) = &self.snapshot
+            && s.done(*m) > k
+        {
+            return Some((*m, k));
+        }
+        s.runs().find(|(_, r)| r.engine.len() > k).map(|(m, _)| (m, k))
+    }
+
+    fn refresh_snapshot(&mut self) {
+        let Some((m, k)) = self.source() else {
+            if self.session.is_none() {
+                self.snapshot = None;
+            }
+            return;
+        };
+        let key = (self.generation, m, k);
+        if self.snapshot.as_ref().is_some_and(|(have, _)| *have == key) {
+            return;
+        }
+        let following = self.time.following() && self.session.as_ref().is_some_and(Session::busy);
+        if following
+            && self.snapshot.is_some()
+            && self.snapshot_at.is_some_and(|t| t.elapsed().as_secs_f64() < FOLLOW_REFRESH_S)
+        {
+            return;
+        }
+        let Some(snap) = self.session.as_ref().and_then(|s| s.snapshot(m, k)) else { return };
+        self.snapshot = Some((key, snap));
+        self.snapshot_at = Some(Instant::now());
+    }
+
+    fn refresh_textures(&mut self, ctx: &egui::Context) {
+        let (Some((key, snap)), Some(session)) = (&self.snapshot, &self.session) else { return };
+        let truth = session.truth();
+        for l in self.settings.layers.iter().filter(|l| l.visible) {
+            self.textures.update(ctx, l.kind, *key, snap, truth);
+        }
+    }
+
+    fn keys(&mut self, ctx: &egui::Context) {
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        use egui::{Key, Modifiers};
+        let bindings = [
+            (Key::Space, TimeCommand::TogglePlay),
+            (Key::ArrowLeft, TimeCommand::Step(-1)),
+            (Key::ArrowRight, TimeCommand::Step(1)),
+            (Key::Home, TimeCommand::Start),
+            (Key::End, TimeCommand::End),
+        ];
+        for (key, c) in bindings {
+            if ctx.input_mut(|i| i.consume_key(Modifiers::NONE, key)) {
+                self.commands.push(Command::Time(c));
+            }
+        }
+    }
+
+    fn touch_style(&mut self, ctx: &egui::Context) {
+        if self.style_done {
+            return;
+        }
+        self.style_done = true;
+        ctx.set_theme(egui::Theme::Light);
+        ctx.all_styles_mut(|s| {
+            // Touch targets of at least 40 logical pixels.
+            s.spacing.interact_size = egui::vec2(40.0, 40.0);
+            s.spacing.button_padding = egui::vec2(10.0, 6.0);
+            s.spacing.item_spacing = egui::vec2(8.0, 6.0);
+            s.spacing.icon_width = 22.0;
+            s.spacing.icon_width_inner = 12.0;
+            s.spacing.slider_rail_height = 8.0;
+        });
+    }
+
+    /// One frame of the viewer inside `ui` (the whole window).
+    pub fn show_ui(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        self.touch_style(&ctx);
+        let dt = ctx.input(|i| i.unstable_dt).clamp(1e-4, 1.0);
+        self.frame.fps = if self.frame.fps == 0.0 { 1.0 / dt } else { 0.9 * self.frame.fps + 0.1 / dt };
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        self.intake.take_dropped(&ctx, dropped);
+        self.receive();
+        let started = Instant::now();
+        self.work();
+        let ingested = Instant::now();
+        let window_s = self.session.as_ref().map_or(1.0, |s| s.config().window.window_s);
+        let stable_dt = ctx.input(|i| i.stable_dt) as f64;
+        self.time.tick(stable_dt, window_s);
+        self.keys(&ctx);
+        self.refresh_snapshot();
+        self.refresh_textures(&ctx);
+        super::layout::frame_ui(self, ui);
+        let commands = std::mem::take(&mut self.commands);
+        for c in commands {
+            self.apply(&ctx, c);
+        }
+        let smooth = |old: f32, new: f32| if old == 0.0 { new } else { 0.9 * old + 0.1 * new };
+        let ms = |d: Duration| d.as_secs_f32() * 1000.0;
+        self.frame.ingest_ms = smooth(self.frame.ingest_ms, ms(ingested - started));
+        self.frame.ui_ms = smooth(self.frame.ui_ms, ms(ingested.elapsed()));
+        if self.busy() || self.time.playing() {
+            ctx.request_repaint();
+        }
+    }
+
+    fn apply(&mut self, ctx: &egui::Context, c: Command) {
+        match c {
+            Command::Time(t) => self.time.apply(t),
+            Command::SelectMethod(m) => {
+                self.settings.method = m;
+                if let Some(s) = &mut self.session {
+                    s.request(m);
+                }
+            }
+            Command::SetVisible(kind, on) => {
+                if let Some(l) = self.settings.layers.iter_mut().find(|l| l.kind == kind) {
+                    l.visible = on;
+                }
+            }
+            Command::SetOpacity(kind, o) => {
+                if let Some(l) = self.settings.layers.iter_mut().find(|l| l.kind == kind) {
+                    l.opacity = if o.is_finite() { o.clamp(0.0, 1.0) } else { 1.0 };
+                }
+            }
+            Command::MoveLayer(kind, d) => {
+                let layers = &mut self.settings.layers;
+                if let Some(i) = layers.iter().position(|l| l.kind == kind) {
+                    let j = (i as i64 + d as i64).clamp(0, layers.len() as i64 - 1) as usize;
+                    layers.swap(i, j);
+                }
+            }
+            Command::SetOverlays(o) => self.settings.overlays = o,
+            Command::Pin(cell) => self.pinned = cell,
+            Command::FitToSite => self.view.fit_pending = true,
+            Command::ShowLayers(on) => self.settings.show_layers = on,
+            Command::ShowDetails(on) => self.settings.show_details = on,
+            Command::SetTab(t) => self.settings.tab = t,
+            Command::SetAddToOpen(on) => self.settings.add_to_open = on,
+            Command::OpenPicker => self.open_picker(ctx),
+            Command::OpenPath(p) => self.open_path(&p),
+            Command::OpenFiles(files) => self.queued = Some(Queued { files, shown: false }),
+            Command::OpenSample => match super::sample_drill() {
+                Some((name, drill)) => self.open_drill(name, drill, Vec::new()),
+                None => self.error = Some("the embedded sample drill cannot be read".to_string()),
+            },
+            Command::CancelLoad => self.cancel_load(),
+            Command::DismissError => self.error = None,
+            Command::DismissWarnings => self.warnings.clear(),
+            Command::Save(kind) => self.status = Some(super::save::save(self, kind)),
+        }
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn open_picker(&mut self, ctx: &egui::Context) {
+        if self.picker.is_none() {
+            match super::web::FilePicker::new(ctx, self.intake.sender()) {
+                Ok(p) => self.picker = Some(p),
+                Err(e) => self.error = Some(format!("cannot open the file picker: {e}")),
+            }
+        }
+        if let Some(p) = &self.picker {
+            p.open();
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn open_picker(&mut self, _ctx: &egui::Context) {
+        self.path_open = !self.path_open;
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn open_path(&mut self, path: &str) {
+        if path.trim().is_empty() {
+            self.error = Some("type the path of a drill folder, a .zip, a .rmap or a log".to_string());
+            return;
+        }
+        self.path_open = false;
+        self.intake.read_path(path);
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn open_path(&mut self, path: &str) {
+        self.error = Some(format!("{path}: a browser page cannot read paths; use Open… or drop the files"));
+    }
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show_ui(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        let mut s = self.settings.clone();
+        s.playback = self.time.playback();
+        eframe::set_value(storage, Settings::KEY, &s);
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(&mut *self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ingest_budget_grows_only_for_slow_frames() {
+        // 60 Hz and 30 Hz displays: 8 ms; a 150 ms frame: 25 ms; a 200 ms software-rendered
+        // frame: 30 ms (not 33).
+        assert_eq!(ingest_budget(1.0 / 60.0), FRAME_BUDGET);
+        assert_eq!(ingest_budget(1.0 / 30.0), FRAME_BUDGET);
+        assert_eq!(ingest_budget(0.15), Duration::from_millis(25));
+        assert_eq!(ingest_budget(0.2), SLOW_FRAME_BUDGET);
+        assert_eq!(ingest_budget(f32::NAN), FRAME_BUDGET);
+    }
+}

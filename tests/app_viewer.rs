@@ -1,0 +1,332 @@
+//! The viewer driven through its widgets (egui_kittest, no GPU): loading a drill by a drop,
+//! switching every layer on, scrubbing, playing, a bad file that must leave the open drill
+//! alone, and the touch layout on a landscape and a portrait tablet.
+#![cfg(all(feature = "app", not(target_arch = "wasm32")))]
+#![allow(clippy::unwrap_used)]
+
+use egui::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::{NodeT, Queryable};
+use rescuemap::app::ViewerApp;
+use rescuemap::app::layers::LayerKind;
+use rescuemap::app::plots::shown_weights;
+use rescuemap::app::settings::Settings;
+use rescuemap::engine::Method;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A file as a window system hands it to egui.
+#[derive(Debug)]
+struct TestFile {
+    path: PathBuf,
+    bytes: Vec<u8>,
+}
+
+impl egui::DroppedFile for TestFile {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        Ok(self.bytes.clone())
+    }
+}
+
+fn dropped(name: &str, bytes: Vec<u8>) -> egui::DroppedFileHandle {
+    Arc::new(TestFile { path: PathBuf::from(name), bytes })
+}
+
+/// The files of the formats engineer's example drill (3 nodes, one minute, with a truth).
+fn example_drop() -> Vec<egui::DroppedFileHandle> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample-logs/example-drill");
+    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    names.sort();
+    names.iter().map(|p| dropped(&p.file_name().unwrap().to_string_lossy(), std::fs::read(p).unwrap())).collect()
+}
+
+fn harness(size: [f32; 2]) -> Harness<'static, ViewerApp> {
+    let app = ViewerApp::with_settings(Settings::default(), None);
+    // Frames of 1/60 s, as on a display; scrolling settles within 120 of them.
+    Harness::builder()
+        .with_size(size)
+        .with_step_dt(1.0 / 60.0)
+        .with_max_steps(120)
+        .build_ui_state(|ui, app: &mut ViewerApp| app.show_ui(ui), app)
+}
+
+/// Runs frames until reading and ingesting are over (each frame ingests for at most 8 ms).
+fn settle(h: &mut Harness<'_, ViewerApp>) {
+    for _ in 0..5000 {
+        h.step();
+        if !h.state().busy() {
+            break;
+        }
+    }
+    assert!(!h.state().busy(), "still busy after 5000 frames");
+    h.run_steps(3);
+}
+
+fn load_example(h: &mut Harness<'_, ViewerApp>) {
+    h.input_mut().dropped_files = example_drop();
+    settle(h);
+    assert_eq!(h.state().error(), None);
+}
+
+#[test]
+fn a_dropped_drill_is_fused_and_shown() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    let app = h.state();
+    let session = app.session().unwrap();
+    // example-drill/drill.json declares three nodes, one with an LRS; 60 one-second windows.
+    assert_eq!(session.drill.nodes.len(), 3);
+    let total = session.total();
+    assert!((59..=61).contains(&total), "{total} windows");
+    assert_eq!(session.done(Method::Adaptive), total);
+    // Loading follows the newest window, so the view ends on the last one.
+    let (m, k, snap) = app.shown().unwrap();
+    assert_eq!((m, k), (Method::Adaptive, total - 1));
+    assert_eq!(snap.map.grid.len(), session.config().grid.len());
+    h.get_by_label(&format!("Window {total} / {total}"));
+}
+
+#[test]
+fn every_layer_switches_on() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    for kind in LayerKind::ALL {
+        let visible =
+            |h: &Harness<'_, ViewerApp>| h.state().settings().layers.iter().any(|l| l.kind == kind && l.visible);
+        if visible(&h) {
+            continue;
+        }
+        let node = h.get_by_role_and_label(Role::CheckBox, kind.label());
+        node.scroll_to_me();
+        h.run();
+        h.get_by_role_and_label(Role::CheckBox, kind.label()).click();
+        h.run_steps(2);
+        assert!(visible(&h), "{} did not switch on", kind.label());
+    }
+    // All 13 layers are on, each with a legend (the example drill has a truth).
+    assert!(h.state().settings().layers.iter().all(|l| l.visible));
+    assert_eq!(h.get_all_by_role_and_label(Role::Slider, "opacity").count(), LayerKind::ALL.len());
+}
+
+#[test]
+fn scrubbing_shows_that_window_and_its_weights() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    h.get_by_role_and_label(Role::Slider, "Time").set_value_accesskit(20.0);
+    h.run_steps(3);
+    let app = h.state();
+    assert_eq!(app.time().window(), 20);
+    let (m, k, _) = app.shown().unwrap();
+    assert_eq!((m, k), (Method::Adaptive, 20));
+    let total = app.session().unwrap().total();
+    h.get_by_label(&format!("Window 21 / {total}"));
+    // The weights grid shows the posterior of window 20: w_p:o as mean ± spread.
+    let record = app.session().unwrap().run(Method::Adaptive).unwrap().engine.records()[20].clone();
+    let w = shown_weights(Method::Adaptive, &record, false);
+    let expected =
+        if w[0].1 > 0.0 { format!("w_p:o {:.3}±{:.3}", w[0].0, w[0].1) } else { format!("w_p:o {:.3}", w[0].0) };
+    h.get_by_label_contains(&expected);
+    h.get_by_label(
+        "Weights of adaptive at window 21: posterior mean ± spread, normalised (Σw = 4 outdoors, 2 indoors)",
+    );
+}
+
+#[test]
+fn play_advances_time_and_keys_step() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    h.get_by_role_and_label(Role::Slider, "Time").set_value_accesskit(5.0);
+    h.run_steps(2);
+    h.get_by_label("Play").click();
+    // 60 frames of 1/60 s at the default 8x over 1 s windows: about 8 windows.
+    h.run_steps(60);
+    let k = h.state().time().window();
+    assert!(h.state().time().playing());
+    assert!((10..=16).contains(&k), "window {k}");
+    h.get_by_label("Pause").click();
+    h.run_steps(2);
+    assert!(!h.state().time().playing());
+    let k = h.state().time().window();
+    h.key_press(egui::Key::ArrowLeft);
+    h.run_steps(2);
+    assert_eq!(h.state().time().window(), k - 1);
+    h.key_press(egui::Key::Home);
+    h.run_steps(2);
+    assert_eq!(h.state().time().window(), 0);
+}
+
+#[test]
+fn a_bad_file_is_reported_and_the_drill_stays() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    let before = h.state().session().unwrap().drill.clone();
+    // A positions table with a node the drill does not declare, on its second line.
+    h.input_mut().dropped_files = vec![dropped("positions.csv", b"t,node,x,y,indoor\n0,n99,1,2,0\n".to_vec())];
+    settle(&mut h);
+    let e = h.state().error().unwrap().to_string();
+    assert!(e.contains("positions.csv") && e.contains("line 2"), "{e}");
+    assert_eq!(h.state().session().unwrap().drill, before);
+    h.get_by_label_contains("Could not open: positions.csv");
+    h.get_by_label("Dismiss").click();
+    h.run_steps(2);
+    assert_eq!(h.state().error(), None);
+    // Random bytes named like a bundle: refused, the drill still there.
+    h.input_mut().dropped_files = vec![dropped("junk.rmap", vec![0x5a; 300])];
+    settle(&mut h);
+    assert!(h.state().error().unwrap().contains("junk.rmap"), "{:?}", h.state().error());
+    assert_eq!(h.state().session().unwrap().drill, before);
+}
+
+#[test]
+fn another_method_is_computed_in_the_background() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    h.get_by_role_and_label(Role::ComboBox, "Method").click();
+    h.run_steps(2);
+    h.get_by_label_contains("empirical").click();
+    h.step();
+    assert_eq!(h.state().settings().method, Method::Empirical);
+    settle(&mut h);
+    let total = h.state().session().unwrap().total();
+    assert_eq!(h.state().session().unwrap().done(Method::Empirical), total);
+    assert_eq!(h.state().shown().map(|(m, _, _)| m), Some(Method::Empirical));
+}
+
+/// Every button, checkbox, slider and combo box is at least 40 logical pixels tall.
+fn check_touch_targets(h: &Harness<'_, ViewerApp>) {
+    let roles = [Role::Button, Role::CheckBox, Role::Slider, Role::ComboBox];
+    let mut n = 0;
+    for role in roles {
+        for node in h.query_all_by_role(role) {
+            let r = node.rect();
+            if r.width() < 1.0 {
+                continue; // scrolled out of view
+            }
+            n += 1;
+            assert!(r.height() >= 39.5, "{role:?} {:?} is {} px tall", node.accesskit_node().label(), r.height());
+        }
+    }
+    assert!(n > 20, "only {n} controls found");
+}
+
+#[test]
+fn landscape_and_portrait_tablets() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    check_touch_targets(&h);
+    h.get_by_role_and_label(Role::CheckBox, "Obstacle / movable map");
+    h.get_by_label_contains("Weights of adaptive");
+
+    let mut h = harness([800.0, 1280.0]);
+    load_example(&mut h);
+    check_touch_targets(&h);
+    // Portrait: one tab at a time under the timeline; a tap on the map pins a cell and opens the inspector.
+    h.get_by_role_and_label(Role::CheckBox, "Obstacle / movable map");
+    h.get_by_label("Weights").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Weights of adaptive");
+    h.get_by_role_and_label(Role::Slider, "Time");
+    h.get_by_label("Map").click();
+    h.run_steps(3);
+    assert!(h.state().settings().tab == rescuemap::app::settings::InfoTab::Inspector);
+    h.get_by_label("Unpin");
+    h.get_by_label_contains("Class: ");
+}
+
+/// One node walking a 50 m square for `seconds`, one fix a second (no LRS, no beacons).
+fn long_walk(seconds: usize) -> rescuemap::drill::Drill {
+    use rescuemap::drill::{Drill, DrillConfig, NodeInfo, PositionFix};
+    let fixes = (0..seconds)
+        .map(|t| {
+            let s = (t % 200) as f64;
+            let xy = match t % 200 / 50 {
+                0 => [s, 0.0],
+                1 => [50.0, s - 50.0],
+                2 => [150.0 - s, 50.0],
+                _ => [0.0, 200.0 - s],
+            };
+            PositionFix { t_s: t as f64, node: 0, xy: Some(xy), indoor: false }
+        })
+        .collect();
+    Drill {
+        config: DrillConfig { name: "long walk".into(), ..DrillConfig::default() },
+        nodes: vec![NodeInfo { name: "n01".into(), lrs: false }],
+        fixes,
+        ..Drill::default()
+    }
+}
+
+#[test]
+fn cancel_goes_back_to_the_previous_drill() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    let before = h.state().session().unwrap().drill.clone();
+    let bundle = rescuemap::formats::bundle::write(&long_walk(20_000));
+    h.input_mut().dropped_files = vec![dropped("long.rmap", bundle)];
+    for _ in 0..20 {
+        h.step();
+        if h.state().session().is_some_and(|s| s.name == "long walk") {
+            break;
+        }
+    }
+    // 20 000 windows take many 8 ms frames: the new drill is showing and still loading.
+    assert!(h.state().loading());
+    assert_eq!(h.state().session().unwrap().name, "long walk");
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    assert!(!h.state().loading());
+    assert_eq!(h.state().session().unwrap().drill, before);
+    assert_eq!(h.state().status(), Some("Loading cancelled"));
+}
+
+#[test]
+fn saves_are_the_map_server_pair_png_and_bundle() {
+    use rescuemap::app::command::SaveKind;
+    use rescuemap::app::save::files_for;
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    h.get_by_role_and_label(Role::Slider, "Time").set_value_accesskit(9.0);
+    h.run_steps(2);
+    let app = h.state();
+    let files = files_for(app, SaveKind::PgmYaml).unwrap();
+    let names: Vec<&str> = files.iter().map(|f| f.0.as_str()).collect();
+    let stem = rescuemap::app::save::file_stem(&app.session().unwrap().name);
+    assert_eq!(names, [format!("{stem}-adaptive-w10.pgm"), format!("{stem}-adaptive-w10.yaml")]);
+    let (_, _, snap) = app.shown().unwrap();
+    assert_eq!(files[0].1, rescuemap::export::map_pgm(&snap.map));
+    let yaml = String::from_utf8(files[1].1.clone()).unwrap();
+    assert!(yaml.starts_with(&format!("image: {stem}-adaptive-w10.pgm\n")), "{yaml}");
+    let png = files_for(app, SaveKind::Png).unwrap();
+    assert_eq!(&png[0].1[..8], b"\x89PNG\r\n\x1a\n");
+    let rmap = files_for(app, SaveKind::Bundle).unwrap();
+    let back = rescuemap::formats::bundle::read(&rmap[0].0, &rmap[0].1).unwrap();
+    assert_eq!(back, app.session().unwrap().drill);
+}
+
+/// A real GPS walk (GPX: one node, positions only, no truth) and a real laser log (CARMEN:
+/// one LRS node with its own poses) open on their own. Skipped where ../shared/data/real is
+/// not present.
+#[test]
+fn real_logs_open_on_their_own() {
+    let real = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real");
+    for name in ["walk-freiburg.gpx", "intel-corrected.log.gz"] {
+        let path = real.join(name);
+        if !path.exists() {
+            eprintln!("skipped: {} is not here", path.display());
+            continue;
+        }
+        let mut h = harness([1280.0, 800.0]);
+        h.input_mut().dropped_files = vec![dropped(name, std::fs::read(&path).unwrap())];
+        settle(&mut h);
+        assert_eq!(h.state().error(), None, "{name}");
+        let app = h.state();
+        let session = app.session().unwrap();
+        assert_eq!(session.drill.nodes.len(), 1, "{name}");
+        assert!(session.truth().is_none());
+        assert_eq!(session.done(Method::Adaptive), session.total());
+        assert!(app.shown().is_some(), "{name}: no map shown");
+    }
+}

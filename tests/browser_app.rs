@@ -1,0 +1,145 @@
+//! The viewer in headless Chromium (wasm-bindgen-test): started on a canvas, fed a drill
+//! through a synthetic drop (the path a user's drop takes: eframe's drop handler, the
+//! browser's asynchronous file read, the intake channel, the formats readers, sliced ingest),
+//! and the fused map it shows compared with the engine run headless on the same drill. Also
+//! the crash message that replaces a blank canvas.
+//!
+//! Run with `CHROMEDRIVER=/usr/bin/chromedriver cargo test --release --target
+//! wasm32-unknown-unknown --test browser_app`.
+#![cfg(all(target_arch = "wasm32", feature = "app"))]
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use rescuemap::app::ViewerApp;
+use rescuemap::engine::{Engine, EngineConfig, Method};
+use wasm_bindgen::JsCast;
+use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
+
+wasm_bindgen_test_configure!(run_in_browser);
+
+fn document() -> web_sys::Document {
+    web_sys::window().unwrap().document().unwrap()
+}
+
+async fn sleep_ms(ms: i32) {
+    let p = js_sys::Promise::new(&mut |resolve, _| {
+        web_sys::window().unwrap().set_timeout_with_callback_and_timeout_and_arguments_0(&resolve, ms).unwrap();
+    });
+    wasm_bindgen_futures::JsFuture::from(p).await.unwrap();
+}
+
+fn canvas(id: &str) -> web_sys::HtmlCanvasElement {
+    let c = document().create_element("canvas").unwrap().dyn_into::<web_sys::HtmlCanvasElement>().unwrap();
+    c.set_id(id);
+    c.style().set_property("width", "1280px").unwrap();
+    c.style().set_property("height", "800px").unwrap();
+    document().body().unwrap().append_child(&c).unwrap();
+    c
+}
+
+/// The files of the example drill folder (3 nodes, one minute, with a truth), as a user who
+/// selects them all in the folder drops them.
+const EXAMPLE: [(&str, &[u8]); 5] = [
+    ("drill.json", include_bytes!("../sample-logs/example-drill/drill.json")),
+    ("positions.csv", include_bytes!("../sample-logs/example-drill/positions.csv")),
+    ("beacons.csv", include_bytes!("../sample-logs/example-drill/beacons.csv")),
+    ("scans.csv", include_bytes!("../sample-logs/example-drill/scans.csv")),
+    ("truth.geojson", include_bytes!("../sample-logs/example-drill/truth.geojson")),
+];
+
+/// What a user's drop of these files dispatches on the canvas.
+fn drop_files(target: &web_sys::HtmlCanvasElement, files: &[(&str, &[u8])]) {
+    let dt = web_sys::DataTransfer::new().unwrap();
+    for (name, bytes) in files {
+        let parts = js_sys::Array::new();
+        parts.push(&js_sys::Uint8Array::from(*bytes));
+        let file = web_sys::File::new_with_u8_array_sequence(&parts, name).unwrap();
+        dt.items().add_with_file(&file).unwrap();
+    }
+    for kind in ["dragenter", "dragover", "drop"] {
+        let init = web_sys::DragEventInit::new();
+        init.set_bubbles(true);
+        init.set_cancelable(true);
+        init.set_data_transfer(Some(&dt));
+        let event = web_sys::DragEvent::new_with_event_init_dict(kind, &init).unwrap();
+        target.dispatch_event(&event).unwrap();
+    }
+}
+
+#[wasm_bindgen_test]
+async fn a_dropped_drill_is_fused_as_the_engine_fuses_it() {
+    let c = canvas("browser-app-canvas");
+    let runner = rescuemap::app::start_on("browser-app-canvas", false).await.unwrap();
+    sleep_ms(200).await;
+    assert!(runner.app_mut::<ViewerApp>().unwrap().session().is_none());
+
+    drop_files(&c, &EXAMPLE);
+    // 60 windows fuse in about a second; 20 s leaves room for a slow, busy machine.
+    let mut ready = false;
+    for _ in 0..400 {
+        sleep_ms(50).await;
+        let app = runner.app_mut::<ViewerApp>().unwrap();
+        assert_eq!(app.error(), None);
+        if app.session().is_some() && !app.busy() {
+            ready = true;
+            break;
+        }
+    }
+    assert!(ready, "the dropped drill was not fused within 20 s");
+
+    let app = runner.app_mut::<ViewerApp>().unwrap();
+    let session = app.session().unwrap();
+    let files = EXAMPLE.iter().map(|(n, b)| (n.to_string(), b.to_vec())).collect();
+    let drill = rescuemap::formats::load_files(files, &Default::default()).unwrap().drill;
+    assert_eq!(session.drill, drill);
+    // example-drill/drill.json: three nodes and a truth.
+    assert_eq!(session.drill.nodes.len(), 3);
+    assert!(session.truth().is_some());
+    // The viewer follows the newest window while loading, so it shows the last one.
+    let (method, k, shown) = app.shown().unwrap();
+    assert_eq!((method, k), (Method::Adaptive, session.total() - 1));
+    // Sliced ingest in the browser gives the same map, to the cell, as ingesting in one go.
+    let config = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap();
+    let (engine, windows) = Engine::run(&drill, config).unwrap();
+    assert_eq!(windows.windows.len(), session.total());
+    let expected = engine.snapshot(k).unwrap();
+    assert_eq!(shown.map.grid, expected.map.grid);
+    assert_eq!(shown.map.after, expected.map.after);
+    assert_eq!(shown.record.weights, expected.record.weights);
+    let share = shown.map.obstacle_share();
+    assert!(share > 0.0 && share < 1.0, "obstacle share {share}");
+    drop(app);
+    runner.destroy();
+    c.remove();
+}
+
+#[wasm_bindgen_test]
+fn the_sample_drill_reads_as_a_bundle() {
+    // What the page opens on must read in the browser build too.
+    let (name, drill) = rescuemap::app::sample_drill().unwrap();
+    assert!(!name.is_empty());
+    assert!(!drill.nodes.is_empty());
+}
+
+#[wasm_bindgen_test]
+fn a_crash_message_replaces_the_canvas() {
+    let doc = document();
+    let body = doc.body().unwrap();
+    let c = canvas(rescuemap::app::web::CANVAS_ID);
+    let crash = doc.create_element("div").unwrap();
+    crash.set_id("crash");
+    crash.dyn_ref::<web_sys::HtmlElement>().unwrap().style().set_property("display", "none").unwrap();
+    let text = doc.create_element("pre").unwrap();
+    text.set_id("crash-text");
+    crash.append_child(&text).unwrap();
+    body.append_child(&crash).unwrap();
+
+    rescuemap::app::web::show_crash("The viewer stopped: test");
+    assert_eq!(text.text_content().as_deref(), Some("The viewer stopped: test"));
+    assert_eq!(
+        crash.dyn_ref::<web_sys::HtmlElement>().unwrap().style().get_property_value("display").unwrap(),
+        "block"
+    );
+    assert_eq!(c.style().get_property_value("display").unwrap(), "none");
+    crash.remove();
+    c.remove();
+}
