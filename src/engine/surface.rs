@@ -117,9 +117,9 @@ pub fn place_scan(
     let sigma = sigma_m.max(grid.cell_m * 0.25);
     let max_shift = params.max_shift_m.min(2.0 * sigma).max(grid.cell_m * 0.5);
     let d0 = params.d0_m as f32;
-    // The coarse pass scores every fourth normal (a quarter of the work); the fine pass and the
+    // The coarse pass scores every second normal (half the work); the fine pass and the
     // verdict use them all.
-    let sparse: Vec<HitNormal> = normals.iter().step_by(4).copied().collect();
+    let sparse: Vec<HitNormal> = normals.iter().step_by(2).copied().collect();
     // Log posterior of a pose: the agreement likelihood plus the log error densities.
     let score_with = |hits: &[HitNormal], shift: [f64; 2], turn: f64| {
         let n = hits.len() as f64;
