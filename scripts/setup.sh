@@ -9,6 +9,7 @@ cd "$(dirname "$0")/.."
 WASM_BINDGEN_VERSION=0.2.130   # must equal the wasm-bindgen version in Cargo.lock
 TRUNK_VERSION=0.21.14          # newer Trunk needs a newer rustc than 1.95
 BINARYEN_VERSION=132.0.0
+PLAYWRIGHT_VERSION=1.64.1
 
 say() { printf '\033[1m[setup]\033[0m %s\n' "$*"; }
 
@@ -38,10 +39,12 @@ if [ "$(trunk --version 2>/dev/null | awk '{print $2}')" != "$TRUNK_VERSION" ]; 
 fi
 
 TOOLS="$PWD/target/tools"
-if [ ! -x "$TOOLS/node_modules/.bin/wasm-opt" ]; then
-    say "installing wasm-opt (binaryen $BINARYEN_VERSION from npm)"
+if [ ! -x "$TOOLS/node_modules/.bin/wasm-opt" ] || [ ! -d "$TOOLS/node_modules/playwright-core" ]; then
+    say "installing wasm-opt (binaryen $BINARYEN_VERSION) and playwright-core $PLAYWRIGHT_VERSION from npm"
     mkdir -p "$TOOLS"
-    npm install --silent --no-audit --no-fund --prefix "$TOOLS" binaryen@"$BINARYEN_VERSION" >/dev/null
+    # playwright-core drives Debian's Chromium for the offline check; it downloads no browser.
+    npm install --silent --no-audit --no-fund --prefix "$TOOLS" \
+        binaryen@"$BINARYEN_VERSION" playwright-core@"$PLAYWRIGHT_VERSION" >/dev/null
 fi
 
 say "fetching crates"

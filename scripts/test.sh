@@ -30,4 +30,7 @@ cargo test --locked --release --target wasm32-unknown-unknown --test browser_app
 step "site build and screenshot (trunk build --release, headless Chromium)"
 bash scripts/screenshot.sh
 
+step "the site works offline after the first visit (service worker, headless Chromium)"
+bash scripts/offline-check.sh
+
 step "all tests passed"
