@@ -1,7 +1,8 @@
-// Checks that the built site keeps working offline after the first visit: loads dist/ from a
-// local server in headless Chromium, waits for the service worker to take control, then turns
-// the network off, reloads, and requires the viewer to start again (the loading indicator is
-// gone, no crash message, and the canvas has been drawn on). Usage:
+// Checks the built site in headless Chromium: (1) a tap on "Open…" (top left of the 1280×800
+// layout) opens the browser's file chooser, and the files chosen there are loaded: the drawn
+// map changes from the sample drill to the example drill; (2) it keeps working offline after the first visit: with the service worker in
+// control, the network is turned off and the page reloaded, and the viewer must start again
+// (the loading indicator gone, no crash message). Usage:
 //   NODE_PATH=target/tools/node_modules node scripts/offline-check.cjs http://127.0.0.1:PORT/ OUT.png
 const { chromium } = require("playwright-core");
 
@@ -25,6 +26,32 @@ await started("online");
 await page.waitForFunction(() => navigator.serviceWorker && navigator.serviceWorker.controller !== null, null,
   { timeout: 60000 }).catch(async () => { await page.reload(); await page.waitForFunction(
     () => navigator.serviceWorker.controller !== null, null, { timeout: 60000 }); });
+// The picker: hand the example drill's files to the viewer's file input.
+const fs = require("fs");
+const path = require("path");
+const dir = path.join(__dirname, "..", "sample-logs", "example-drill");
+const files = fs.readdirSync(dir).filter((f) => fs.statSync(path.join(dir, f)).isFile()).map((f) => path.join(dir, f));
+await page.waitForTimeout(2000);
+const before = await page.screenshot();
+// egui acts on a press and release over a button it has seen the pointer reach, so move first.
+const chooserEvent = page.waitForEvent("filechooser", { timeout: 30000 });
+await page.mouse.move(111, 22);
+await page.waitForTimeout(300);
+await page.mouse.down();
+await page.waitForTimeout(100);
+await page.mouse.up();
+const chooser = await chooserEvent;
+await chooser.setFiles(files);
+await page.waitForTimeout(8000);
+const after = await page.screenshot();
+let differ = 0;
+for (let i = 0; i < Math.min(before.length, after.length); i++) if (before[i] !== after[i]) differ++;
+const share = differ / before.length;
+console.log(`picker: "Open…" opened the file chooser; ${files.length} files chosen; ${(100 * share).toFixed(1)} % of the screenshot bytes changed`);
+// PNG bytes of two different maps differ almost everywhere; the same map redrawn differs in
+// few bytes (a clock, a progress bar). A tenth is far from both.
+if (share < 0.1) throw new Error("the picked drill did not change the view");
+fs.writeFileSync(shot.replace(/\.png$/, "-picked.png"), after);
 const cached = await page.evaluate(async () => {
   const keys = await caches.keys();
   const files = keys.length ? await (await caches.open(keys[0])).keys() : [];
