@@ -8,7 +8,8 @@
 //! the weight filter needs H ([`LayerSet`]).
 
 use super::grid::GridSpec;
-use super::kernel::{Kernel, convolve_add};
+use super::kernel::{Kernel, LANES, convolve_add, horizontal_span};
+use super::raster::pow2_reciprocal;
 use serde::{Deserialize, Serialize};
 
 /// Fixed-point units of one label.
@@ -141,7 +142,7 @@ impl Impulses {
             }
             let outdoor = c < 4;
             let indoor = (4..4 + 2 * INDOOR_BINS).contains(&c);
-            for &(cell, amount) in entries {
+            for (cell, amount) in entries {
                 let cell = cell as usize;
                 if cell >= self.cells || amount == 0 {
                     continue;
@@ -167,27 +168,93 @@ impl Impulses {
 }
 
 /// The labels one window adds, per channel, sorted by cell with duplicates merged.
+///
+/// An hour of windows keeps all of these (they are what scrubbing replays), so they are stored
+/// packed: per entry a LEB128 varint of the gap to the previous cell, shifted left by one, with
+/// the low bit set when the amount is not one full label ([`UNIT`]), and then the amount as a
+/// varint. Cells of one log cluster along rays and rows, so an entry takes one to two bytes
+/// instead of eight (measured on field-b: 1.4 bytes).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WindowDelta {
+    /// Byte ranges of each channel in `bytes`.
     offsets: [u32; N_CHANNELS + 1],
-    entries: Vec<(u32, u32)>,
+    counts: [u32; N_CHANNELS],
+    bytes: Vec<u8>,
 }
 
 impl WindowDelta {
-    pub fn channel(&self, c: usize) -> &[(u32, u32)] {
-        &self.entries[self.offsets[c] as usize..self.offsets[c + 1] as usize]
+    /// The (cell, amount) entries of channel `c`, by cell.
+    pub fn channel(&self, c: usize) -> DeltaEntries<'_> {
+        let bytes = &self.bytes[self.offsets[c] as usize..self.offsets[c + 1] as usize];
+        DeltaEntries { bytes, cell: 0, left: self.counts[c] }
     }
 
+    /// Entries over all channels.
     pub fn len(&self) -> usize {
-        self.entries.len()
+        self.counts.iter().map(|&c| c as usize).sum()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
+        self.len() == 0
     }
 
     pub fn heap_bytes(&self) -> usize {
-        self.entries.capacity() * 8
+        self.bytes.capacity()
+    }
+}
+
+fn push_varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+/// The entries of one channel of a [`WindowDelta`].
+#[derive(Clone, Debug)]
+pub struct DeltaEntries<'a> {
+    bytes: &'a [u8],
+    cell: u64,
+    left: u32,
+}
+
+impl DeltaEntries<'_> {
+    fn varint(&mut self) -> u64 {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let Some((&b, rest)) = self.bytes.split_first() else { break };
+            self.bytes = rest;
+            v |= ((b & 0x7f) as u64) << shift;
+            if b < 0x80 {
+                break;
+            }
+        }
+        v
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.left == 0
+    }
+}
+
+impl Iterator for DeltaEntries<'_> {
+    type Item = (u32, u32);
+
+    #[inline]
+    fn next(&mut self) -> Option<(u32, u32)> {
+        if self.left == 0 {
+            return None;
+        }
+        self.left -= 1;
+        let head = self.varint();
+        self.cell += head >> 1;
+        let amount = if head & 1 == 1 { self.varint() as u32 } else { UNIT };
+        Some((self.cell as u32, amount))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        (self.left as usize, Some(self.left as usize))
     }
 }
 
@@ -212,18 +279,27 @@ impl DeltaBuilder {
         let mut d = WindowDelta::default();
         for (c, v) in self.per_channel.iter_mut().enumerate() {
             v.sort_unstable_by_key(|e| e.0);
-            let start = d.entries.len();
-            for &(cell, amount) in v.iter() {
-                let len = d.entries.len();
-                match d.entries.last_mut() {
-                    Some(last) if len > start && last.0 == cell => last.1 = last.1.saturating_add(amount),
-                    _ => d.entries.push((cell, amount)),
+            let mut prev = 0u64;
+            let mut i = 0;
+            while i < v.len() {
+                let (cell, mut amount) = v[i];
+                i += 1;
+                while i < v.len() && v[i].0 == cell {
+                    amount = amount.saturating_add(v[i].1);
+                    i += 1;
                 }
+                let gap = cell as u64 - prev;
+                prev = cell as u64;
+                push_varint(&mut d.bytes, (gap << 1) | (amount != UNIT) as u64);
+                if amount != UNIT {
+                    push_varint(&mut d.bytes, amount as u64);
+                }
+                d.counts[c] += 1;
             }
             v.clear();
-            d.offsets[c + 1] = d.entries.len() as u32;
+            d.offsets[c + 1] = d.bytes.len() as u32;
         }
-        d.entries.shrink_to_fit();
+        d.bytes.shrink_to_fit();
         d
     }
 }
@@ -306,28 +382,230 @@ impl LayerSet {
     }
 }
 
+/// The layers H of the labels so far, kept up to date one window at a time.
+///
+/// A cell of H depends only on the labels within the kernel's reach of it, so after a window
+/// only the cells within that reach of its labels change. The cache keeps, per channel, the
+/// horizontal pass of the convolution, recomputes it on the row spans a window's labels touch,
+/// and recomputes H on the cells within reach of those spans, each with the same terms in the
+/// same order as [`LayerSet::from_impulses`]: the layers equal a full convolution of the same
+/// labels bit for bit, at a cost proportional to the window's labels instead of the grid.
+#[derive(Clone, Debug)]
+pub struct LayerCache {
+    layers: LayerSet,
+    /// Per channel, the horizontal pass (empty until the channel has labels).
+    rows: Vec<Vec<f32>>,
+    buf: Vec<f32>,
+}
+
+impl LayerCache {
+    /// The layers of no labels (all zero).
+    pub fn new(grid: GridSpec) -> LayerCache {
+        let n = grid.len();
+        LayerCache {
+            layers: LayerSet { grid, h: vec![vec![0f32; n]; 6] },
+            rows: vec![Vec::new(); 4 + 2 * INDOOR_BINS],
+            buf: Vec::new(),
+        }
+    }
+
+    pub fn layers(&self) -> &LayerSet {
+        &self.layers
+    }
+
+    /// Bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        (self.layers.h.iter().map(Vec::len).sum::<usize>() + self.rows.iter().map(Vec::len).sum::<usize>()) * 4
+    }
+
+    /// Updates the layers to `imp`, the labels after `delta` was applied to those the cache
+    /// was last brought to.
+    pub fn apply(&mut self, imp: &Impulses, delta: &WindowDelta, kernels: &KernelBank) {
+        let grid = self.layers.grid;
+        let (w, h) = (grid.width, grid.height);
+        let n = grid.len();
+        if n == 0 {
+            return;
+        }
+        let scale = 1.0 / UNIT as f32;
+        // (row, lo, hi) spans of the horizontal pass that changed, per layer channel.
+        let mut spans: Vec<Vec<(usize, usize, usize)>> = vec![Vec::new(); 4 + 2 * INDOOR_BINS];
+        for (c, out) in spans.iter_mut().enumerate() {
+            let entries = delta.channel(c);
+            let Some(input) = imp.channel(c) else { continue };
+            if entries.is_empty() {
+                continue;
+            }
+            let r = kernels.kernel(c).radius;
+            for (cell, _) in entries {
+                let cell = cell as usize;
+                if cell >= n {
+                    continue;
+                }
+                let (x, y) = (cell % w, cell / w);
+                let (lo, hi) = (x.saturating_sub(r), (x + r).min(w - 1));
+                match out.last_mut() {
+                    Some(last) if last.0 == y && lo <= last.2 + 1 => last.2 = last.2.max(hi),
+                    _ => out.push((y, lo, hi)),
+                }
+            }
+            let rows = &mut self.rows[c];
+            if rows.is_empty() {
+                rows.resize(n, 0.0);
+            }
+            for &(y, lo, hi) in out.iter() {
+                horizontal_span(
+                    kernels.kernel(c),
+                    &input[y * w..(y + 1) * w],
+                    scale,
+                    lo,
+                    hi,
+                    &mut self.buf,
+                    &mut rows[y * w..(y + 1) * w],
+                );
+            }
+        }
+        let mut active: Vec<(usize, usize)> = Vec::new();
+        for layer in Layer::ALL {
+            let channels: Vec<usize> = (0..4 + 2 * INDOOR_BINS)
+                .filter(|&c| matches!(Channel::from_index(c), Channel::Layer(l, _) if l == layer))
+                .collect();
+            // The changed row spans of the layer's channels, by row, with each channel's reach.
+            let mut changed: Vec<(usize, usize, usize, usize)> = channels
+                .iter()
+                .flat_map(|&c| {
+                    let r = kernels.kernel(c).radius;
+                    spans[c].iter().map(move |&(y, lo, hi)| (y, lo, hi, r))
+                })
+                .collect();
+            if changed.is_empty() {
+                continue;
+            }
+            if channels.len() > 1 {
+                changed.sort_unstable();
+            }
+            let r_max = changed.iter().map(|s| s.3).max().unwrap_or(0);
+            // The terms of an output, in from_impulses' order: channel by channel (those with
+            // labels), rows top to bottom.
+            let used: Vec<(&[f32], &Kernel)> = channels
+                .iter()
+                .filter(|&&c| imp.channel(c).is_some() && !self.rows[c].is_empty())
+                .map(|&c| (&self.rows[c][..], kernels.kernel(c)))
+                .collect();
+            let out = &mut self.layers.h[layer.index()];
+            let (first_row, last_row) =
+                (changed[0].0.saturating_sub(r_max), (changed[changed.len() - 1].0 + r_max).min(h - 1));
+            // A window over `changed` of the spans within r_max rows of y.
+            let (mut begin, mut end) = (0usize, 0usize);
+            for y in first_row..=last_row {
+                while end < changed.len() && changed[end].0 <= y + r_max {
+                    end += 1;
+                }
+                while begin < end && changed[begin].0 + r_max < y {
+                    begin += 1;
+                }
+                active.clear();
+                active.extend(changed[begin..end].iter().filter(|s| s.0.abs_diff(y) <= s.3).map(|s| (s.1, s.2)));
+                if active.is_empty() {
+                    continue;
+                }
+                active.sort_unstable();
+                let mut run = active[0];
+                for i in 1..=active.len() {
+                    match active.get(i) {
+                        Some(&(lo, hi)) if lo <= run.1 + 1 => run.1 = run.1.max(hi),
+                        next => {
+                            vertical_span(&used, w, h, y, run.0, run.1, &mut out[y * w..(y + 1) * w]);
+                            if let Some(&n) = next {
+                                run = n;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Recomputes columns lo..=hi of output row y from the horizontal passes of a layer's channels
+/// (and possibly some columns around them: recomputing an unchanged cell gives its bits again,
+/// and whole chunks of `LANES` columns keep the sums in registers).
+fn vertical_span(used: &[(&[f32], &Kernel)], w: usize, h: usize, y: usize, lo: usize, hi: usize, orow: &mut [f32]) {
+    if w < LANES {
+        for xx in lo..=hi {
+            let mut acc = 0f32;
+            for &(rows, k) in used {
+                let r = k.radius;
+                for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                    acc += rows[yy * w + xx] * k.taps[yy + r - y];
+                }
+            }
+            orow[xx] = acc;
+        }
+        return;
+    }
+    let mut x = lo;
+    while x <= hi {
+        let x0 = x.min(w - LANES);
+        let mut acc = [0f32; LANES];
+        for &(rows, k) in used {
+            let r = k.radius;
+            for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                let t = k.taps[yy + r - y];
+                let src: &[f32; LANES] = rows[yy * w + x0..].first_chunk().unwrap_or(&[0.0; LANES]);
+                for (a, &s) in acc.iter_mut().zip(src) {
+                    *a += s * t;
+                }
+            }
+        }
+        orow[x0..x0 + LANES].copy_from_slice(&acc);
+        x = x0 + LANES;
+    }
+}
+
+/// [`pow2_reciprocal`] in f32.
+#[inline]
+fn pow2_reciprocal_f32(s: f32) -> Option<f32> {
+    let bits = s.to_bits();
+    let exp = bits >> 23;
+    (bits & ((1u32 << 23) - 1) == 0 && (1..=253).contains(&exp)).then(|| f32::from_bits((254 - exp) << 23))
+}
+
 /// Bilinear value and central-difference gradient of a cell field at a world point.
+///
+/// This is the inner loop of surface placement and of the weight filter's evidence. For cells
+/// of a power-of-two side (1 m, 0.5 m, …) it multiplies by 1/S instead of dividing by S, which
+/// gives the same bits (the reciprocal is exact, and both round the same exact quotient once).
+#[inline]
 pub fn sample_field(grid: &GridSpec, field: &[f32], xy: [f64; 2]) -> Option<(f32, [f32; 2])> {
-    let [u, v] = grid.cell_from_world(xy);
+    let cell = grid.cell_m;
+    let inv = pow2_reciprocal(cell);
+    let pow2 = inv.is_some();
+    let (u, v) = if let Some(inv) = inv {
+        ((xy[0] - grid.min_x) * inv, (xy[1] - grid.min_y) * inv)
+    } else {
+        let [u, v] = grid.cell_from_world(xy);
+        (u, v)
+    };
     let (fu, fv) = (u - 0.5, v - 0.5);
-    if !(fu >= 0.0 && fv >= 0.0) {
-        return None;
-    }
-    let (x0, y0) = (fu as usize, fv as usize);
     let (w, h) = (grid.width, grid.height);
-    if x0 + 1 >= w || y0 + 1 >= h {
+    // Signed conversions: the same values as unsigned ones for these in-range coordinates, and
+    // single instructions on x86-64 where the unsigned ones are not.
+    if !(fu >= 0.0 && fv >= 0.0 && fu < w.saturating_sub(1) as f64 && fv < h.saturating_sub(1) as f64) {
         return None;
     }
+    let (x0, y0) = (fu as i64, fv as i64);
     let (tx, ty) = ((fu - x0 as f64) as f32, (fv - y0 as f64) as f32);
-    let at = |x: usize, y: usize| field[y * w + x];
-    let v00 = at(x0, y0);
-    let v10 = at(x0 + 1, y0);
-    let v01 = at(x0, y0 + 1);
-    let v11 = at(x0 + 1, y0 + 1);
+    let (x0, y0) = (x0 as usize, y0 as usize);
+    let i = y0 * w + x0;
+    let (&[v00, v10], &[v01, v11]) = (field.get(i..i + 2)?.first_chunk()?, field.get(i + w..i + w + 2)?.first_chunk()?);
     let value = v00 * (1.0 - tx) * (1.0 - ty) + v10 * tx * (1.0 - ty) + v01 * (1.0 - tx) * ty + v11 * tx * ty;
-    let s = grid.cell_m as f32;
-    let gx = ((v10 - v00) * (1.0 - ty) + (v11 - v01) * ty) / s;
-    let gy = ((v01 - v00) * (1.0 - tx) + (v11 - v10) * tx) / s;
+    let s = cell as f32;
+    let (dx, dy) = ((v10 - v00) * (1.0 - ty) + (v11 - v01) * ty, (v01 - v00) * (1.0 - tx) + (v11 - v10) * tx);
+    let (gx, gy) = match pow2_reciprocal_f32(s) {
+        Some(inv) if pow2 => (dx * inv, dy * inv),
+        _ => (dx / s, dy / s),
+    };
     Some((value, [gx, gy]))
 }
 
@@ -343,8 +621,9 @@ mod tests {
         b.add(Channel::Layer(Layer::Po, 0), 5, 10);
         b.add(Channel::Layer(Layer::InPm, 1), 5, UNIT);
         let d = b.finish();
-        assert_eq!(d.channel(0), &[(2, UNIT), (5, UNIT + 10)]);
-        assert_eq!(d.channel(Channel::Layer(Layer::InPm, 1).index()), &[(5, UNIT)]);
+        assert_eq!(d.channel(0).collect::<Vec<_>>(), [(2, UNIT), (5, UNIT + 10)]);
+        assert_eq!(d.channel(Channel::Layer(Layer::InPm, 1).index()).collect::<Vec<_>>(), [(5, UNIT)]);
+        assert_eq!(d.len(), 3);
         let mut imp = Impulses::new(10);
         imp.apply(&d);
         imp.apply(&d);
@@ -353,6 +632,121 @@ mod tests {
         for i in 0..N_CHANNELS {
             assert_eq!(Channel::from_index(i).index(), i);
         }
+    }
+
+    #[test]
+    fn the_cache_equals_a_full_convolution_bit_for_bit_after_every_window() {
+        // Grids narrower than a register chunk, exactly one, and wide; 1 m and 0.5 m cells (the
+        // indoor kernels then span one to five cells); clusters of labels in every channel,
+        // at the edges too, with p(d)-like amounts.
+        let mut rng = crate::rng::Rng::new(11);
+        for (width, height, cell_m) in [(53, 41, 1.0), (7, 30, 1.0), (16, 9, 0.5), (90, 12, 0.5)] {
+            let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m, width, height };
+            let kernels = KernelBank::new(3f64.sqrt(), 0.3, cell_m, true);
+            let mut imp = Impulses::new(grid.len());
+            let mut cache = LayerCache::new(grid);
+            for window in 0..60 {
+                let mut b = DeltaBuilder::new();
+                let (cx, cy) = (rng.below(width), rng.below(height));
+                for _ in 0..rng.below(60) {
+                    let x = (cx + rng.below(9)).saturating_sub(4).min(width - 1);
+                    let y = (cy + rng.below(9)).saturating_sub(4).min(height - 1);
+                    let c = Channel::from_index(rng.below(4 + 2 * INDOOR_BINS));
+                    b.add(c, y * width + x, 1 + rng.below(2 * UNIT as usize) as u32);
+                }
+                let d = b.finish();
+                imp.apply(&d);
+                cache.apply(&imp, &d, &kernels);
+                let full = LayerSet::from_impulses(grid, &imp, &kernels);
+                for l in 0..6 {
+                    let same = full.h[l].iter().zip(&cache.layers().h[l]).all(|(a, b)| a.to_bits() == b.to_bits());
+                    assert!(same, "{width} × {height} at {cell_m} m, window {window}, layer {l}");
+                }
+            }
+        }
+    }
+
+    /// Bilinear sampling as first written (dividing by S, unsigned indices).
+    fn plain_sample(grid: &GridSpec, field: &[f32], xy: [f64; 2]) -> Option<(f32, [f32; 2])> {
+        let [u, v] = grid.cell_from_world(xy);
+        let (fu, fv) = (u - 0.5, v - 0.5);
+        if !(fu >= 0.0 && fv >= 0.0) {
+            return None;
+        }
+        let (x0, y0) = (fu as usize, fv as usize);
+        let (w, h) = (grid.width, grid.height);
+        if x0 + 1 >= w || y0 + 1 >= h {
+            return None;
+        }
+        let (tx, ty) = ((fu - x0 as f64) as f32, (fv - y0 as f64) as f32);
+        let at = |x: usize, y: usize| field[y * w + x];
+        let (v00, v10, v01, v11) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
+        let value = v00 * (1.0 - tx) * (1.0 - ty) + v10 * tx * (1.0 - ty) + v01 * (1.0 - tx) * ty + v11 * tx * ty;
+        let s = grid.cell_m as f32;
+        let gx = ((v10 - v00) * (1.0 - ty) + (v11 - v01) * ty) / s;
+        let gy = ((v01 - v00) * (1.0 - tx) + (v11 - v10) * tx) / s;
+        Some((value, [gx, gy]))
+    }
+
+    #[test]
+    fn sampling_is_bit_for_bit_the_plain_bilinear_one() {
+        let mut rng = crate::rng::Rng::new(4);
+        for cell_m in [1.0, 0.5, 0.25, 0.3] {
+            let grid = GridSpec { min_x: -12.3, min_y: 4.56, cell_m, width: 31, height: 17 };
+            let field: Vec<f32> = (0..grid.len()).map(|_| rng.range(-5.0, 5.0) as f32).collect();
+            let b = grid.bounds();
+            for _ in 0..20_000 {
+                let xy = [rng.range(b.min_x - 1.0, b.max_x + 1.0), rng.range(b.min_y - 1.0, b.max_y + 1.0)];
+                let bits = |s: Option<(f32, [f32; 2])>| s.map(|(v, g)| (v.to_bits(), g[0].to_bits(), g[1].to_bits()));
+                assert_eq!(
+                    bits(sample_field(&grid, &field, xy)),
+                    bits(plain_sample(&grid, &field, xy)),
+                    "{xy:?} at {cell_m} m"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn power_of_two_reciprocals_are_exact() {
+        for e in -20..=20 {
+            let s = 2f64.powi(e);
+            assert_eq!(pow2_reciprocal(s), Some(1.0 / s));
+            assert_eq!(pow2_reciprocal_f32(s as f32), Some(1.0 / s as f32));
+        }
+        for s in [0.3, 1.5, 0.0, -1.0, f64::INFINITY, f64::NAN, f64::MIN_POSITIVE / 4.0] {
+            assert_eq!(pow2_reciprocal(s), None);
+            assert_eq!(pow2_reciprocal_f32(s as f32), None);
+        }
+    }
+
+    #[test]
+    fn packed_deltas_give_back_every_entry() {
+        // Large and small gaps, amounts of one label, of p(d) and of many merged labels, the
+        // first and the last cell of a 16M-cell grid.
+        let mut rng = crate::rng::Rng::new(6);
+        let mut b = DeltaBuilder::new();
+        let mut want: Vec<Vec<(u32, u32)>> = vec![Vec::new(); N_CHANNELS];
+        for (c, want) in want.iter_mut().enumerate() {
+            let mut cells: Vec<u32> = (0..rng.below(300)).map(|_| rng.below(1 << 24) as u32).collect();
+            cells.extend([0, (1 << 24) - 1, 7, 8, 9]);
+            cells.sort_unstable();
+            cells.dedup();
+            for cell in cells {
+                let amount = match rng.below(3) {
+                    0 => UNIT,
+                    1 => 1 + rng.below(UNIT as usize) as u32,
+                    _ => UNIT * (2 + rng.below(40) as u32),
+                };
+                b.add(Channel::from_index(c), cell as usize, amount);
+                want.push((cell, amount));
+            }
+        }
+        let d = b.finish();
+        for (c, w) in want.iter().enumerate() {
+            assert_eq!(&d.channel(c).collect::<Vec<_>>(), w, "channel {c}");
+        }
+        assert_eq!(d.len(), want.iter().map(Vec::len).sum::<usize>());
     }
 
     #[test]

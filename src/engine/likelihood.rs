@@ -13,7 +13,7 @@
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
-use super::raster::walk_segment;
+use super::raster::{CellWalk, cell_coords, walk_segment};
 use super::window::{PositionLog, ScanPose};
 use crate::drill::Scan;
 use std::collections::HashMap;
@@ -132,6 +132,7 @@ impl Labeler {
         self.obstacle.clear();
     }
 
+    #[inline]
     pub fn label_movable(&mut self, cell: usize, channel: Channel) {
         if self.movable_stamp[cell] != self.stamp {
             self.movable_stamp[cell] = self.stamp;
@@ -148,6 +149,17 @@ impl Labeler {
             self.obstacle.push((cell, channel));
         } else if amount > self.obstacle_amount[cell] {
             self.obstacle_amount[cell] = amount;
+        }
+    }
+
+    /// [`Labeler::label_obstacle`] with the largest amount, [`UNIT`]: a cell already labelled
+    /// in this log cannot get more.
+    #[inline]
+    pub fn label_obstacle_full(&mut self, cell: usize, channel: Channel) {
+        if self.obstacle_stamp[cell] != self.stamp {
+            self.obstacle_stamp[cell] = self.stamp;
+            self.obstacle_amount[cell] = UNIT;
+            self.obstacle.push((cell, channel));
         }
     }
 
@@ -179,6 +191,8 @@ impl Labeler {
         self.beams.directions(scan, yaw_rad, &mut dirs);
         let grid = self.grid;
         let r_l = lrs.max_range_m;
+        // Every beam starts at the scanner: its cell coordinates once per scan.
+        let origin = cell_coords(&grid, xy);
         for (&range, d) in scan.ranges_m.iter().zip(&dirs) {
             let hit = match lrs.classify(range) {
                 Beam::Invalid => continue,
@@ -187,13 +201,15 @@ impl Labeler {
             };
             let end = if hit.is_finite() && !obstacle_to_range { hit } else { r_l };
             let b = [xy[0] + d[0] * end, xy[1] + d[1] * end];
-            walk_segment(&grid, xy, b, |cell, _enter, exit| {
+            for (cell, _enter, exit) in CellWalk::new(&grid, origin, cell_coords(&grid, b)) {
                 if exit <= hit {
                     self.label_movable(cell, movable_ch);
                 } else {
-                    self.label_obstacle(cell, obstacle_ch, UNIT);
+                    // A scan's obstacle labels are all a full UNIT, so a cell already labelled
+                    // in this log keeps what it has.
+                    self.label_obstacle_full(cell, obstacle_ch);
                 }
-            });
+            }
         }
         self.dirs = dirs;
     }

@@ -22,6 +22,7 @@ pub mod method;
 pub mod normals;
 pub mod pdr;
 pub mod raster;
+pub mod reference;
 pub mod smooth;
 pub mod surface;
 pub mod weights;

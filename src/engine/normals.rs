@@ -20,41 +20,67 @@ pub struct HitNormal {
 }
 
 /// The normals of a scan's hits, at most `max_count` of them spread evenly over the scan.
+///
+/// Which beams give a normal depends on the ranges alone (a hit between two hits without a
+/// depth jump), except for the test that the two neighbours are distinct points, which holds
+/// whenever the beams are far enough apart to resolve (checked from the ranges and the beam
+/// step below). Then only the chosen normals and their neighbours need a sine and a cosine:
+/// about 120 beams of a 1081-beam scan instead of all of them. Otherwise every beam is
+/// computed, as the definition says; both give the same normals bit for bit.
 pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
     let n = scan.ranges_m.len();
-    let hits: Vec<Option<(f64, [f64; 2])>> = (0..n)
-        .map(|j| match lrs.classify(scan.ranges_m[j]) {
-            Beam::Hit(r) => {
-                let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-                Some((r, [r * libm::cos(a), r * libm::sin(a)]))
-            }
-            _ => None,
-        })
-        .collect();
-    let mut out = Vec::new();
+    let range = |j: usize| match lrs.classify(scan.ranges_m[j]) {
+        Beam::Hit(r) => Some(r),
+        _ => None,
+    };
+    let point = |j: usize, r: f64| {
+        let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+        [r * libm::cos(a), r * libm::sin(a)]
+    };
+    // Beams with a hit on either side and no depth jump, and whether their neighbours are
+    // surely distinct: two beam steps apart, |b − a| ≥ 2·min(r_a, r_b)·sin(step), which is at
+    // least 1.8·min(r)·step for a step up to 0.75 rad; with min(r)·step ≥ 1e-6 m that is far
+    // above the 1e-9 m the definition tests (the points carry rounding of about 1e-15 m).
+    let step = scan.angle_step_rad.abs();
+    let mut candidates = Vec::new();
+    let mut resolved = step.is_finite() && step <= 0.75;
     for j in 1..n.saturating_sub(1) {
-        let (Some((r, p)), Some((ra, a)), Some((rb, b))) = (hits[j], hits[j - 1], hits[j + 1]) else { continue };
+        let (Some(r), Some(ra), Some(rb)) = (range(j), range(j - 1), range(j + 1)) else { continue };
         let jump = 0.2 + 0.05 * r;
         if (ra - r).abs() > jump || (rb - r).abs() > jump {
             continue;
         }
+        resolved &= ra.min(rb) * step >= 1e-6;
+        candidates.push((j, r, ra, rb));
+    }
+    let normal = |&(j, r, ra, rb): &(usize, f64, f64, f64)| -> Option<HitNormal> {
+        let (p, a, b) = (point(j, r), point(j - 1, ra), point(j + 1, rb));
         let t = [b[0] - a[0], b[1] - a[1]];
         let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
         if len < 1e-9 {
-            continue;
+            return None;
         }
         let mut nrm = [-t[1] / len, t[0] / len];
         // Face the scanner, which sits at the origin of `rel`.
         if nrm[0] * p[0] + nrm[1] * p[1] > 0.0 {
             nrm = [-nrm[0], -nrm[1]];
         }
-        out.push(HitNormal { rel: p, normal: nrm });
+        Some(HitNormal { rel: p, normal: nrm })
+    };
+    let pick = |count: usize| -> Vec<usize> {
+        if count > max_count && max_count > 0 {
+            let stride = count as f64 / max_count as f64;
+            (0..max_count).map(|i| (i as f64 * stride) as usize).collect()
+        } else {
+            (0..count).collect()
+        }
+    };
+    if resolved {
+        pick(candidates.len()).into_iter().filter_map(|i| normal(&candidates[i])).collect()
+    } else {
+        let all: Vec<HitNormal> = candidates.iter().filter_map(normal).collect();
+        pick(all.len()).into_iter().map(|i| all[i]).collect()
     }
-    if out.len() > max_count && max_count > 0 {
-        let stride = out.len() as f64 / max_count as f64;
-        out = (0..max_count).map(|i| out[(i as f64 * stride) as usize]).collect();
-    }
-    out
 }
 
 /// The agreement of a scan normal `n` with the map at a point where M − α = `m` and ∇M = `g`.
@@ -64,8 +90,140 @@ pub fn agreement(m: f32, g: [f32; 2], n: [f32; 2], d0_m: f32) -> f32 {
         return 0.0;
     }
     let d = m / gn;
-    let phi = libm::expf(-d * d / (2.0 * d0_m * d0_m));
+    let phi = expf(-d * d / (2.0 * d0_m * d0_m));
     phi * -(g[0] * n[0] + g[1] * n[1]) / gn
+}
+
+/// e^x in f32, bit for bit equal to `libm::expf` (FreeBSD's `e_expf.c`, which libm ports) but
+/// inlined: the agreement of a hit is the engine's most frequent transcendental (every candidate
+/// pose of every placement and every particle of the weight filter evaluates it), and libm's
+/// out-of-line version with its exception-raising side effects cost about 13 ns a call. Outside
+/// |x| ∈ (2⁻¹⁴, 87.3), where libm takes its special paths (tiny x, underflow, overflow, NaN),
+/// this calls libm itself.
+#[inline]
+pub fn expf(x: f32) -> f32 {
+    const HALF: [f32; 2] = [0.5, -0.5];
+    let ln2_hi = f32::from_bits(0x3f31_7200);
+    let ln2_lo = f32::from_bits(0x35bf_be8e);
+    let inv_ln2 = f32::from_bits(0x3fb8_aa3b);
+    let p1 = f32::from_bits(0x3e2a_aa8f); // 0xaaaa8f.0p-26
+    let p2 = -f32::from_bits(0x3b35_5215); // -0xb55215.0p-32
+    let bits = x.to_bits();
+    let hx = bits & 0x7fff_ffff;
+    if !(0x3900_0001..0x42ae_ac50).contains(&hx) {
+        return libm::expf(x);
+    }
+    let sign = (bits >> 31) as usize;
+    // Argument reduction x = k·ln 2 + r, |r| ≤ ln 2 / 2, exactly as libm does it.
+    let (k, hi, lo, r) = if hx > 0x3eb1_7218 {
+        let k = if hx > 0x3f85_1592 { (inv_ln2 * x + HALF[sign]) as i32 } else { 1 - 2 * sign as i32 };
+        let kf = k as f32;
+        let hi = x - kf * ln2_hi;
+        let lo = kf * ln2_lo;
+        (k, hi, lo, hi - lo)
+    } else {
+        (0, x, 0.0, x)
+    };
+    let rr = r * r;
+    let c = r - rr * (p1 + rr * p2);
+    let y = 1. + (r * c / (2. - c) - lo + hi);
+    // |k| ≤ 126 here, so scalbnf(y, k) is one multiplication by 2^k.
+    if k == 0 { y } else { y * f32::from_bits(((0x7f + k) as u32) << 23) }
+}
+
+/// [`agreement`] of many hits at once, into `out`: the same operations, grouped so that the
+/// square roots, divisions and exponentials run in vector registers. Bit for bit the scalar
+/// function of each hit.
+pub fn agreements(m: &[f32], g: &[[f32; 2]], n: &[[f32; 2]], d0_m: f32, out: &mut Vec<f32>) {
+    let len = m.len().min(g.len()).min(n.len());
+    let (m, g, n) = (&m[..len], &g[..len], &n[..len]);
+    let two_d0_sq = 2.0 * d0_m * d0_m;
+    out.clear();
+    out.resize(len, 0.0);
+    let mut gn = [0f32; CHUNK];
+    for (c, o) in out.chunks_mut(CHUNK).enumerate() {
+        let base = c * CHUNK;
+        let k = o.len();
+        for i in 0..k {
+            let gi = g[base + i];
+            gn[i] = (gi[0] * gi[0] + gi[1] * gi[1]).sqrt();
+            let d = m[base + i] / gn[i];
+            o[i] = if gn[i] < 1e-6 { 0.0 } else { -d * d / two_d0_sq };
+        }
+        if k == CHUNK {
+            expf_chunk(o);
+        } else {
+            for x in o.iter_mut() {
+                *x = expf(*x);
+            }
+        }
+        for i in 0..k {
+            let (gi, ni) = (g[base + i], n[base + i]);
+            o[i] = if gn[i] < 1e-6 { 0.0 } else { o[i] * -(gi[0] * ni[0] + gi[1] * ni[1]) / gn[i] };
+        }
+    }
+}
+
+/// Elements the batched functions treat together.
+const CHUNK: usize = 8;
+
+/// [`expf`] of every element, in chunks the compiler can vectorise: the same operations with
+/// the branches of the argument reduction turned into selects, and libm itself for the rare
+/// elements outside the fast range. Bit for bit `libm::expf` of each element.
+pub fn expf_slice(xs: &mut [f32]) {
+    let mut chunks = xs.chunks_exact_mut(CHUNK);
+    for chunk in &mut chunks {
+        expf_chunk(chunk);
+    }
+    for x in chunks.into_remainder() {
+        *x = expf(*x);
+    }
+}
+
+/// [`expf`] of `CHUNK` elements, branch-free.
+#[inline]
+fn expf_chunk(chunk: &mut [f32]) {
+    let ln2_hi = f32::from_bits(0x3f31_7200);
+    let ln2_lo = f32::from_bits(0x35bf_be8e);
+    let inv_ln2 = f32::from_bits(0x3fb8_aa3b);
+    let p1 = f32::from_bits(0x3e2a_aa8f);
+    let p2 = -f32::from_bits(0x3b35_5215);
+    let Some(x) = chunk.first_chunk::<CHUNK>().copied() else { return };
+    let mut special = false;
+    let mut y = [0f32; CHUNK];
+    for i in 0..CHUNK {
+        let bits = x[i].to_bits();
+        let hx = bits & 0x7fff_ffff;
+        let sign = bits >> 31;
+        special |= !(0x3900_0001..0x42ae_ac50).contains(&hx);
+        let half = f32::from_bits(0x3f00_0000 | (sign << 31));
+        let k_big = (inv_ln2 * x[i] + half) as i32;
+        let k_mid = 1 - 2 * sign as i32;
+        let k = if hx > 0x3f85_1592 {
+            k_big
+        } else if hx > 0x3eb1_7218 {
+            k_mid
+        } else {
+            0
+        };
+        let kf = k as f32;
+        let hi = x[i] - kf * ln2_hi;
+        let lo = kf * ln2_lo;
+        let r = hi - lo;
+        let rr = r * r;
+        let c = r - rr * (p1 + rr * p2);
+        let v = 1. + (r * c / (2. - c) - lo + hi);
+        y[i] = v * f32::from_bits(((0x7f + k.clamp(-126, 127)) as u32) << 23);
+    }
+    if special {
+        for i in 0..CHUNK {
+            let hx = x[i].to_bits() & 0x7fff_ffff;
+            if !(0x3900_0001..0x42ae_ac50).contains(&hx) {
+                y[i] = libm::expf(x[i]);
+            }
+        }
+    }
+    chunk[..CHUNK].copy_from_slice(&y);
 }
 
 #[cfg(test)]
@@ -96,6 +254,125 @@ mod tests {
             assert!((h.rel[0] - 4.0).abs() < 1e-5);
         }
         assert_eq!(scan_normals(&scan, 0.0, &lrs, 10).len(), 10);
+    }
+
+    /// The normals as first written (every beam's point computed): what the lazy version must
+    /// reproduce bit for bit.
+    fn plain_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
+        let n = scan.ranges_m.len();
+        let hits: Vec<Option<(f64, [f64; 2])>> = (0..n)
+            .map(|j| match lrs.classify(scan.ranges_m[j]) {
+                Beam::Hit(r) => {
+                    let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+                    Some((r, [r * libm::cos(a), r * libm::sin(a)]))
+                }
+                _ => None,
+            })
+            .collect();
+        let mut out = Vec::new();
+        for j in 1..n.saturating_sub(1) {
+            let (Some((r, p)), Some((ra, a)), Some((rb, b))) = (hits[j], hits[j - 1], hits[j + 1]) else { continue };
+            let jump = 0.2 + 0.05 * r;
+            if (ra - r).abs() > jump || (rb - r).abs() > jump {
+                continue;
+            }
+            let t = [b[0] - a[0], b[1] - a[1]];
+            let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+            if len < 1e-9 {
+                continue;
+            }
+            let mut nrm = [-t[1] / len, t[0] / len];
+            if nrm[0] * p[0] + nrm[1] * p[1] > 0.0 {
+                nrm = [-nrm[0], -nrm[1]];
+            }
+            out.push(HitNormal { rel: p, normal: nrm });
+        }
+        if out.len() > max_count && max_count > 0 {
+            let stride = out.len() as f64 / max_count as f64;
+            out = (0..max_count).map(|i| out[(i as f64 * stride) as usize]).collect();
+        }
+        out
+    }
+
+    #[test]
+    fn lazy_normals_are_bit_for_bit_the_plain_ones() {
+        // Walls with gaps, no-returns, ranges beyond R_L and depth jumps; a zero beam step and
+        // vanishing ranges, where the neighbours coincide and every beam must be computed.
+        let lrs = LrsParams { max_range_m: 10.0, reach_m: 30.0 };
+        let mut rng = crate::rng::Rng::new(8);
+        for case in 0..200 {
+            let n = [1081, 271, 3, 2, 0][case % 5];
+            let ranges: Vec<f32> = (0..n)
+                .map(|j| match rng.below(10) {
+                    0 => 0.0,
+                    1 => rng.range(10.0, 40.0) as f32,
+                    2 if case % 7 == 0 => 1e-12,
+                    _ => (4.0 + (j / 50) as f64 + 0.01 * rng.gaussian(0.0, 1.0)) as f32,
+                })
+                .collect();
+            let step = if case % 11 == 0 { 0.0 } else { 270f64.to_radians() / n.max(2) as f64 };
+            let scan = Scan {
+                t_s: 0.0,
+                node: 0,
+                yaw_rad: 0.0,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+                angle_min_rad: -135f64.to_radians(),
+                angle_step_rad: step,
+                ranges_m: ranges,
+                xy: None,
+            };
+            let yaw = rng.range(-3.2, 3.2);
+            for max_count in [40, 48, 5000, 0] {
+                assert_eq!(
+                    scan_normals(&scan, yaw, &lrs, max_count),
+                    plain_normals(&scan, yaw, &lrs, max_count),
+                    "case {case}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn expf_is_libm_bit_for_bit() {
+        // Every 331st f32 bit pattern of both signs up to |x| = 104 (past libm's underflow
+        // threshold) and the boundaries of its argument-reduction branches.
+        let mut checked = 0;
+        for bits in (0u32..0x42d0_0000).step_by(331).chain([
+            0x3900_0000,
+            0x3900_0001,
+            0x3eb1_7218,
+            0x3eb1_7219,
+            0x3f85_1592,
+            0x3f85_1593,
+            0x42ae_ac4f,
+            0x42ae_ac50,
+        ]) {
+            for x in [f32::from_bits(bits), -f32::from_bits(bits)] {
+                assert_eq!(expf(x).to_bits(), libm::expf(x).to_bits(), "x = {x:e}");
+                checked += 1;
+            }
+        }
+        assert!(checked > 6_000_000);
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 88.8, -200.0, 0.0, -0.0] {
+            assert_eq!(expf(x).to_bits(), libm::expf(x).to_bits());
+        }
+    }
+
+    #[test]
+    fn batched_agreements_equal_the_scalar_ones() {
+        let mut rng = crate::rng::Rng::new(2);
+        let k = 1000;
+        let m: Vec<f32> = (0..k).map(|_| rng.range(-40.0, 40.0) as f32).collect();
+        let g: Vec<[f32; 2]> = (0..k)
+            .map(|i| if i % 17 == 0 { [0.0, 1e-7] } else { [rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32] })
+            .collect();
+        let n: Vec<[f32; 2]> = (0..k).map(|_| [rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32]).collect();
+        let mut out = Vec::new();
+        agreements(&m, &g, &n, 1.5, &mut out);
+        for i in 0..k {
+            assert_eq!(out[i].to_bits(), agreement(m[i], g[i], n[i], 1.5).to_bits(), "hit {i}");
+        }
     }
 
     #[test]

@@ -8,73 +8,177 @@
 
 use super::grid::GridSpec;
 
+/// Continuous cell coordinates of a world point, [`GridSpec::cell_from_world`] bit for bit:
+/// for a power-of-two cell side it multiplies by the (exact) reciprocal instead of dividing.
+#[inline]
+pub fn cell_coords(grid: &GridSpec, xy: [f64; 2]) -> [f64; 2] {
+    match pow2_reciprocal(grid.cell_m) {
+        Some(inv) => [(xy[0] - grid.min_x) * inv, (xy[1] - grid.min_y) * inv],
+        None => grid.cell_from_world(xy),
+    }
+}
+
+/// 1/s when s is a power of two (then x·(1/s) is exactly x/s), from the bits, without dividing.
+#[inline]
+pub fn pow2_reciprocal(s: f64) -> Option<f64> {
+    let bits = s.to_bits();
+    let exp = bits >> 52;
+    // Positive, normal, no mantissa bits, and a normal reciprocal.
+    (bits & ((1u64 << 52) - 1) == 0 && (1..=2045).contains(&exp)).then(|| f64::from_bits((2046 - exp) << 52))
+}
+
 /// Visits the in-grid cells crossed by the segment a→b, in order from a, calling
 /// `f(index, enter_m, exit_m)` with distances from `a` in metres.
+#[inline]
 pub fn walk_segment(grid: &GridSpec, a: [f64; 2], b: [f64; 2], mut f: impl FnMut(usize, f64, f64)) {
-    let [u0, v0] = grid.cell_from_world(a);
-    let [u1, v1] = grid.cell_from_world(b);
-    let (du, dv) = (u1 - u0, v1 - v0);
-    let len_cells = (du * du + dv * dv).sqrt();
-    if !len_cells.is_finite() {
-        return;
+    for (cell, enter, exit) in CellWalk::new(grid, cell_coords(grid, a), cell_coords(grid, b)) {
+        f(cell, enter, exit);
     }
-    let (w, h) = (grid.width as f64, grid.height as f64);
-    if len_cells == 0.0 {
-        if u0 >= 0.0 && v0 >= 0.0 && u0 < w && v0 < h {
-            f(grid.index(u0 as usize, v0 as usize), 0.0, 0.0);
+}
+
+/// The walk of [`walk_segment`] as an iterator of `(index, enter_m, exit_m)`, between two
+/// points given in continuous cell coordinates (as [`cell_coords`] gives them), for callers
+/// that walk many segments from one point and want the loop body inlined.
+#[derive(Clone, Debug)]
+pub struct CellWalk {
+    width: i64,
+    height: i64,
+    cx: i64,
+    cy: i64,
+    step_x: i64,
+    step_y: i64,
+    t_max_x: f64,
+    t_max_y: f64,
+    t_delta_x: f64,
+    t_delta_y: f64,
+    t_enter: f64,
+    t1: f64,
+    to_m: f64,
+    /// Cells still allowed (the bound that guards against rounding); 0 ends the walk.
+    left: usize,
+}
+
+impl CellWalk {
+    /// A walk that visits nothing.
+    fn empty() -> CellWalk {
+        CellWalk {
+            width: 0,
+            height: 0,
+            cx: 0,
+            cy: 0,
+            step_x: 1,
+            step_y: 1,
+            t_max_x: 0.0,
+            t_max_y: 0.0,
+            t_delta_x: 0.0,
+            t_delta_y: 0.0,
+            t_enter: 0.0,
+            t1: 0.0,
+            to_m: 0.0,
+            left: 0,
         }
-        return;
     }
-    // Clip the parameter range t ∈ [0, 1] to the grid rectangle (Liang-Barsky).
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [(-du, u0), (du, w - u0), (-dv, v0), (dv, h - v0)] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return;
+
+    #[inline]
+    pub fn new(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> CellWalk {
+        let (width, height) = (grid.width as i64, grid.height as i64);
+        let mut walk = CellWalk { width, height, ..CellWalk::empty() };
+        let [u0, v0] = a;
+        let [u1, v1] = b;
+        let (du, dv) = (u1 - u0, v1 - v0);
+        let len_cells = (du * du + dv * dv).sqrt();
+        if !len_cells.is_finite() {
+            return walk;
+        }
+        let (w, h) = (grid.width as f64, grid.height as f64);
+        if len_cells == 0.0 {
+            if u0 >= 0.0 && v0 >= 0.0 && u0 < w && v0 < h {
+                // One cell, entered and left at 0.
+                (walk.cx, walk.cy) = (u0 as i64, v0 as i64);
+                walk.t_max_x = f64::INFINITY;
+                walk.t_max_y = f64::INFINITY;
+                walk.left = 1;
             }
-        } else {
-            let r = q / p;
-            if p < 0.0 {
-                t0 = t0.max(r);
-            } else {
-                t1 = t1.min(r);
+            return walk;
+        }
+        // Clip the parameter range t ∈ [0, 1] to the grid rectangle (Liang-Barsky). When both
+        // ends lie inside by a margin that rounding cannot eat (1e-6 cells), clipping leaves
+        // [0, 1] exactly, so its four divisions are skipped.
+        const MARGIN: f64 = 1e-6;
+        let inside = |u: f64, v: f64| u >= MARGIN && v >= MARGIN && u <= w - MARGIN && v <= h - MARGIN;
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        let clipped = !(inside(u0, v0) && inside(u1, v1));
+        if clipped {
+            for (p, q) in [(-du, u0), (du, w - u0), (-dv, v0), (dv, h - v0)] {
+                if p == 0.0 {
+                    if q < 0.0 {
+                        return walk;
+                    }
+                } else {
+                    let r = q / p;
+                    if p < 0.0 {
+                        t0 = t0.max(r);
+                    } else {
+                        t1 = t1.min(r);
+                    }
+                }
+            }
+            if t0 >= t1 {
+                return walk;
             }
         }
+        walk.to_m = len_cells * grid.cell_m;
+        // Start just inside the clipped entry so that the first cell is the one being entered.
+        let (su, sv) = (u0 + du * t0, v0 + dv * t0);
+        // Unclipped, su and sv are positive, where truncation is the floor (and needs no call:
+        // x86-64 without SSE4.1 has no rounding instruction).
+        let floor = |x: f64| if clipped { x.floor() as i64 } else { x as i64 };
+        walk.cx = floor(su).clamp(0, width - 1);
+        walk.cy = floor(sv).clamp(0, height - 1);
+        walk.step_x = if du > 0.0 { 1 } else { -1 };
+        walk.step_y = if dv > 0.0 { 1 } else { -1 };
+        let next_boundary = |c: i64, step: i64| if step > 0 { (c + 1) as f64 } else { c as f64 };
+        walk.t_max_x = if du != 0.0 { (next_boundary(walk.cx, walk.step_x) - u0) / du } else { f64::INFINITY };
+        walk.t_max_y = if dv != 0.0 { (next_boundary(walk.cy, walk.step_y) - v0) / dv } else { f64::INFINITY };
+        walk.t_delta_x = if du != 0.0 { 1.0 / du.abs() } else { f64::INFINITY };
+        walk.t_delta_y = if dv != 0.0 { 1.0 / dv.abs() } else { f64::INFINITY };
+        walk.t_enter = t0;
+        walk.t1 = t1;
+        // A segment crosses at most width + height + 2 cells; the bound guards against rounding.
+        walk.left = grid.width + grid.height + 2;
+        walk
     }
-    if t0 >= t1 {
-        return;
-    }
-    let to_m = len_cells * grid.cell_m;
-    // Start just inside the clipped entry so that the first cell is the one being entered.
-    let (su, sv) = (u0 + du * t0, v0 + dv * t0);
-    let mut cx = (su.floor() as i64).clamp(0, grid.width as i64 - 1);
-    let mut cy = (sv.floor() as i64).clamp(0, grid.height as i64 - 1);
-    let step_x: i64 = if du > 0.0 { 1 } else { -1 };
-    let step_y: i64 = if dv > 0.0 { 1 } else { -1 };
-    let next_boundary = |c: i64, step: i64| if step > 0 { (c + 1) as f64 } else { c as f64 };
-    let mut t_max_x = if du != 0.0 { (next_boundary(cx, step_x) - u0) / du } else { f64::INFINITY };
-    let mut t_max_y = if dv != 0.0 { (next_boundary(cy, step_y) - v0) / dv } else { f64::INFINITY };
-    let t_delta_x = if du != 0.0 { 1.0 / du.abs() } else { f64::INFINITY };
-    let t_delta_y = if dv != 0.0 { 1.0 / dv.abs() } else { f64::INFINITY };
-    let mut t_enter = t0;
-    // A segment crosses at most width + height + 2 cells; the bound guards against rounding.
-    for _ in 0..(grid.width + grid.height + 2) {
-        let t_exit = t_max_x.min(t_max_y).min(t1);
-        f(grid.index(cx as usize, cy as usize), t_enter * to_m, t_exit * to_m);
-        if t_exit >= t1 {
-            return;
+}
+
+impl Iterator for CellWalk {
+    type Item = (usize, f64, f64);
+
+    #[inline]
+    fn next(&mut self) -> Option<(usize, f64, f64)> {
+        if self.left == 0 {
+            return None;
         }
-        t_enter = t_exit;
-        if t_max_x < t_max_y {
-            cx += step_x;
-            t_max_x += t_delta_x;
+        self.left -= 1;
+        // The times are finite or +∞ and never NaN, so plain comparisons pick what min would.
+        let t = if self.t_max_x < self.t_max_y { self.t_max_x } else { self.t_max_y };
+        let t_exit = if t < self.t1 { t } else { self.t1 };
+        let item = ((self.cy * self.width + self.cx) as usize, self.t_enter * self.to_m, t_exit * self.to_m);
+        if t_exit >= self.t1 {
+            self.left = 0;
+            return Some(item);
+        }
+        self.t_enter = t_exit;
+        if self.t_max_x < self.t_max_y {
+            self.cx += self.step_x;
+            self.t_max_x += self.t_delta_x;
         } else {
-            cy += step_y;
-            t_max_y += t_delta_y;
+            self.cy += self.step_y;
+            self.t_max_y += self.t_delta_y;
         }
-        if cx < 0 || cy < 0 || cx >= grid.width as i64 || cy >= grid.height as i64 {
-            return;
+        if self.cx < 0 || self.cy < 0 || self.cx >= self.width || self.cy >= self.height {
+            self.left = 0;
         }
+        Some(item)
     }
 }
 
@@ -117,6 +221,100 @@ mod tests {
         let mut spans = Vec::new();
         walk_segment(&g, [0.5, 0.5], [2.5, 0.5], |_, a, b| spans.push((a, b)));
         assert_eq!(spans, vec![(0.0, 0.5), (0.5, 1.5), (1.5, 2.0)]);
+    }
+
+    /// The walk as first written (a closure per cell, clipping and dividing every time): what
+    /// the iterator must reproduce bit for bit.
+    fn plain_walk(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> Vec<(usize, u64, u64)> {
+        let mut out = Vec::new();
+        let [u0, v0] = grid.cell_from_world(a);
+        let [u1, v1] = grid.cell_from_world(b);
+        let (du, dv) = (u1 - u0, v1 - v0);
+        let len_cells = (du * du + dv * dv).sqrt();
+        if !len_cells.is_finite() {
+            return out;
+        }
+        let (w, h) = (grid.width as f64, grid.height as f64);
+        if len_cells == 0.0 {
+            if u0 >= 0.0 && v0 >= 0.0 && u0 < w && v0 < h {
+                out.push((grid.index(u0 as usize, v0 as usize), 0, 0));
+            }
+            return out;
+        }
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [(-du, u0), (du, w - u0), (-dv, v0), (dv, h - v0)] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return out;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(r);
+                } else {
+                    t1 = t1.min(r);
+                }
+            }
+        }
+        if t0 >= t1 {
+            return out;
+        }
+        let to_m = len_cells * grid.cell_m;
+        let (su, sv) = (u0 + du * t0, v0 + dv * t0);
+        let mut cx = (su.floor() as i64).clamp(0, grid.width as i64 - 1);
+        let mut cy = (sv.floor() as i64).clamp(0, grid.height as i64 - 1);
+        let step_x: i64 = if du > 0.0 { 1 } else { -1 };
+        let step_y: i64 = if dv > 0.0 { 1 } else { -1 };
+        let next_boundary = |c: i64, step: i64| if step > 0 { (c + 1) as f64 } else { c as f64 };
+        let mut t_max_x = if du != 0.0 { (next_boundary(cx, step_x) - u0) / du } else { f64::INFINITY };
+        let mut t_max_y = if dv != 0.0 { (next_boundary(cy, step_y) - v0) / dv } else { f64::INFINITY };
+        let t_delta_x = if du != 0.0 { 1.0 / du.abs() } else { f64::INFINITY };
+        let t_delta_y = if dv != 0.0 { 1.0 / dv.abs() } else { f64::INFINITY };
+        let mut t_enter = t0;
+        for _ in 0..(grid.width + grid.height + 2) {
+            let t_exit = t_max_x.min(t_max_y).min(t1);
+            out.push((grid.index(cx as usize, cy as usize), (t_enter * to_m).to_bits(), (t_exit * to_m).to_bits()));
+            if t_exit >= t1 {
+                return out;
+            }
+            t_enter = t_exit;
+            if t_max_x < t_max_y {
+                cx += step_x;
+                t_max_x += t_delta_x;
+            } else {
+                cy += step_y;
+                t_max_y += t_delta_y;
+            }
+            if cx < 0 || cy < 0 || cx >= grid.width as i64 || cy >= grid.height as i64 {
+                return out;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_walk_is_bit_for_bit_the_plain_one() {
+        // Rays from inside, segments leaving and crossing the grid, points on cell edges, and
+        // cell sides that are and are not powers of two.
+        let mut rng = crate::rng::Rng::new(5);
+        for cell_m in [1.0, 0.5, 0.3, 2.0] {
+            let g = GridSpec { min_x: -3.7, min_y: 2.1, cell_m, width: 37, height: 23 };
+            let (w, h) = (37.0 * cell_m, 23.0 * cell_m);
+            for i in 0..20_000 {
+                let mut p = || [g.min_x + rng.range(-0.2 * w, 1.2 * w), g.min_y + rng.range(-0.2 * h, 1.2 * h)];
+                let (mut a, mut b) = (p(), p());
+                match i % 5 {
+                    1 => a = [g.min_x + (a[0] - g.min_x).round(), a[1]],
+                    2 => b = a,
+                    3 => b = [a[0] + 10.0 * (i as f64).cos(), a[1] + 10.0 * (i as f64).sin()],
+                    _ => {}
+                }
+                let fast: Vec<(usize, u64, u64)> = CellWalk::new(&g, cell_coords(&g, a), cell_coords(&g, b))
+                    .map(|(c, e, x)| (c, e.to_bits(), x.to_bits()))
+                    .collect();
+                assert_eq!(fast, plain_walk(&g, a, b), "{a:?} → {b:?} at {cell_m} m");
+            }
+        }
     }
 
     #[test]
