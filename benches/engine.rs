@@ -172,7 +172,7 @@ fn heavy(c: &mut Criterion) {
     let before = peak_rss_mb();
     let (sim_s, drill) = seconds(heavy_drill);
     let beams: usize = drill.scans.iter().map(|s| s.ranges_m.len()).sum();
-    let ranges_mb = drill.scans.iter().map(|s| s.ranges_m.len() * 4).sum::<usize>() as f64 / 1e6;
+    let ranges_mb = drill.scans.iter().map(|s| s.ranges_m.packed_bytes()).sum::<usize>() as f64 / 1e6;
     let after_sim = peak_rss_mb();
     let mut g = c.benchmark_group("heavy");
     g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(60));
@@ -373,7 +373,7 @@ fn scaling() {
 fn memory() {
     let start = peak_rss_mb();
     let drill = heavy_drill();
-    let ranges_mb = drill.scans.iter().map(|s| s.ranges_m.len() * 4).sum::<usize>() as f64 / 1e6;
+    let ranges_mb = drill.scans.iter().map(|s| s.ranges_m.packed_bytes()).sum::<usize>() as f64 / 1e6;
     let simulated = peak_rss_mb();
     let engine = run(&drill, Method::Adaptive);
     let ingested = peak_rss_mb();

@@ -8,6 +8,9 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod ranges;
+pub use ranges::Ranges;
+
 /// Index of a node in [`Drill::nodes`].
 pub type NodeId = u16;
 
@@ -161,7 +164,8 @@ pub struct Scan {
     pub roll_rad: f32,
     pub angle_min_rad: f64,
     pub angle_step_rad: f64,
-    pub ranges_m: Vec<f32>,
+    /// Ranges in metres, packed ([`Ranges`]).
+    pub ranges_m: Ranges,
     /// Where the scan was taken, when the log says so itself (CARMEN logs carry the pose in
     /// every line). `None`: the node's position at `t_s`.
     pub xy: Option<[f64; 2]>,

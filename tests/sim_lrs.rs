@@ -74,7 +74,7 @@ fn simulated_scans_read_the_wall_within_the_range_noise() {
             }
             let j = jf as usize;
             let want = 3.0 / theta_deg.to_radians().cos();
-            let got = scan.ranges_m[j] as f64;
+            let got = scan.ranges_m.to_vec()[j] as f64;
             let err = got - want;
             worst = worst.max(err.abs());
             residuals.push(err);
@@ -100,7 +100,7 @@ fn tilted_scans_read_the_ground_ahead() {
     let want = 1.2 / 20f64.to_radians().sin();
     for scan in &d.scans {
         assert!((scan.pitch_rad as f64 - 20f64.to_radians()).abs() < 1e-6);
-        let forward = scan.ranges_m[540] as f64;
+        let forward = scan.ranges_m.to_vec()[540] as f64;
         // Ranges are reported in whole millimetres: within half of one.
         assert!((forward - want).abs() <= 5e-4 + 1e-6, "forward beam {forward} vs {want}");
     }

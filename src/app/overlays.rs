@@ -67,7 +67,7 @@ fn hit_points(scan: &Scan, xy: [f64; 2], yaw_rad: f64, lrs: &LrsParams, tf: &Scr
         .iter()
         .enumerate()
         .step_by(stride)
-        .filter_map(|(j, &r)| match lrs.classify(r) {
+        .filter_map(|(j, r)| match lrs.classify(r) {
             Beam::Hit(d) => {
                 let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
                 Some(tf.pos([xy[0] + d * a.cos(), xy[1] + d * a.sin()]))

@@ -193,7 +193,7 @@ impl Labeler {
         let r_l = lrs.max_range_m;
         // Every beam starts at the scanner: its cell coordinates once per scan.
         let origin = cell_coords(&grid, xy);
-        for (&range, d) in scan.ranges_m.iter().zip(&dirs) {
+        for (range, d) in scan.ranges_m.iter().zip(&dirs) {
             let hit = match lrs.classify(range) {
                 Beam::Invalid => continue,
                 Beam::Clear => f64::INFINITY,

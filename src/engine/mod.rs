@@ -481,8 +481,8 @@ impl Engine {
             (&[Layer::Po, Layer::Pm, Layer::Co, Layer::Cm], scales, out)
         };
         let stride = n.div_ceil(per_scan).max(1);
-        for j in (stride / 2..n).step_by(stride) {
-            let samples: &[(f64, bool)] = match self.config.lrs.classify(scan.ranges_m[j]) {
+        for (j, range) in scan.ranges_m.iter().enumerate().skip(stride / 2).step_by(stride) {
+            let samples: &[(f64, bool)] = match self.config.lrs.classify(range) {
                 likelihood::Beam::Invalid => continue,
                 likelihood::Beam::Clear => &[(0.5 * r_l, false), (0.9 * r_l, false)],
                 likelihood::Beam::Hit(r) if r > 2.0 => &[(0.5 * r, false), (r + 1.0, true)],

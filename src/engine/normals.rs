@@ -28,8 +28,9 @@ pub struct HitNormal {
 /// about 120 beams of a 1081-beam scan instead of all of them. Otherwise every beam is
 /// computed, as the definition says; both give the same normals bit for bit.
 pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
-    let n = scan.ranges_m.len();
-    let range = |j: usize| match lrs.classify(scan.ranges_m[j]) {
+    let ranges = scan.ranges_m.to_vec();
+    let n = ranges.len();
+    let range = |j: usize| match lrs.classify(ranges[j]) {
         Beam::Hit(r) => Some(r),
         _ => None,
     };
@@ -243,7 +244,7 @@ mod tests {
             roll_rad: 0.0,
             angle_min_rad: -45f64.to_radians(),
             angle_step_rad: 1f64.to_radians(),
-            ranges_m: ranges,
+            ranges_m: ranges.into(),
             xy: None,
         };
         let lrs = LrsParams { max_range_m: 10.0, reach_m: 30.0 };
@@ -259,9 +260,10 @@ mod tests {
     /// The normals as first written (every beam's point computed): what the lazy version must
     /// reproduce bit for bit.
     fn plain_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
-        let n = scan.ranges_m.len();
+        let ranges = scan.ranges_m.to_vec();
+        let n = ranges.len();
         let hits: Vec<Option<(f64, [f64; 2])>> = (0..n)
-            .map(|j| match lrs.classify(scan.ranges_m[j]) {
+            .map(|j| match lrs.classify(ranges[j]) {
                 Beam::Hit(r) => {
                     let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
                     Some((r, [r * libm::cos(a), r * libm::sin(a)]))
@@ -319,7 +321,7 @@ mod tests {
                 roll_rad: 0.0,
                 angle_min_rad: -135f64.to_radians(),
                 angle_step_rad: step,
-                ranges_m: ranges,
+                ranges_m: ranges.into(),
                 xy: None,
             };
             let yaw = rng.range(-3.2, 3.2);

@@ -310,7 +310,7 @@ impl ReferenceEngine {
                     None => channels_for(pose.indoor, pose.sigma_m, &self.kernels),
                 };
                 beams.directions(scan, pose.yaw_rad, &mut dirs);
-                for (&range, d) in scan.ranges_m.iter().zip(&dirs) {
+                for (range, d) in scan.ranges_m.iter().zip(&dirs) {
                     let d_h = match lrs.classify(range) {
                         Beam::Invalid => continue,
                         Beam::Clear => f64::INFINITY,

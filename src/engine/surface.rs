@@ -188,7 +188,7 @@ pub fn vote_scan(
 ) {
     let grid = labeler.grid;
     let n = scan.ranges_m.len();
-    let beams: Vec<Beam> = scan.ranges_m.iter().map(|&r| lrs.classify(r)).collect();
+    let beams: Vec<Beam> = scan.ranges_m.iter().map(|r| lrs.classify(r)).collect();
     let point = |j: usize, r: f64| {
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
         [xy[0] + r * libm::cos(a), xy[1] + r * libm::sin(a)]

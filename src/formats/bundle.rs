@@ -21,7 +21,7 @@ use std::cell::Cell;
 use std::io::{Read, Write};
 
 use super::error::{At, ErrorKind, FormatError};
-use crate::drill::Drill;
+use crate::drill::{Drill, Ranges};
 
 pub const MAGIC: &[u8; 8] = b"RMAPDRL\0";
 /// The newest bundle format this build writes and reads.
@@ -45,7 +45,8 @@ pub fn write(d: &Drill) -> Vec<u8> {
         z.write_all(&head).expect("writing to memory");
         let mut block = Vec::new();
         for scan in &d.scans {
-            encode_ranges(&scan.ranges_m, &mut block);
+            // The packed ranges are already in the bundle's encoding.
+            block.extend_from_slice(scan.ranges_m.encoded());
             if block.len() > 1 << 20 {
                 z.write_all(&block).expect("writing to memory");
                 block.clear();
@@ -104,86 +105,6 @@ impl<'a> Shell<'a> {
             truth: d.truth.as_ref().map(Borrowed),
         }
     }
-}
-
-fn put_varint(mut v: u64, out: &mut Vec<u8>) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
-fn get_varint(data: &[u8], pos: &mut usize) -> Option<u64> {
-    let mut v = 0u64;
-    for shift in (0..64).step_by(7) {
-        let b = *data.get(*pos)?;
-        *pos += 1;
-        v |= ((b & 0x7f) as u64) << shift;
-        if b < 0x80 {
-            return Some(v);
-        }
-    }
-    None
-}
-
-/// The whole number of millimetres a range is, if it is exactly one.
-fn as_mm(r: f32) -> Option<i64> {
-    let mm = (r as f64 * 1000.0).round();
-    (mm.abs() < 4e9 && (mm / 1000.0) as f32 == r && !(r == 0.0 && r.is_sign_negative())).then_some(mm as i64)
-}
-
-fn encode_ranges(ranges: &[f32], out: &mut Vec<u8>) {
-    put_varint(ranges.len() as u64, out);
-    let mm: Option<Vec<i64>> = ranges.iter().map(|&r| as_mm(r)).collect();
-    match mm {
-        Some(mm) => {
-            out.push(0);
-            let mut prev = 0i64;
-            for v in mm {
-                let d = v - prev;
-                put_varint(((d << 1) ^ (d >> 63)) as u64, out);
-                prev = v;
-            }
-        }
-        None => {
-            out.push(1);
-            for r in ranges {
-                out.extend_from_slice(&r.to_le_bytes());
-            }
-        }
-    }
-}
-
-fn decode_ranges(data: &[u8], pos: &mut usize) -> Option<Vec<f32>> {
-    let n = get_varint(data, pos)? as usize;
-    // Every range takes at least one byte: refuse counts the data cannot hold.
-    if n > data.len().saturating_sub(*pos) {
-        return None;
-    }
-    let mut out = Vec::with_capacity(n);
-    match *data.get(*pos)? {
-        0 => {
-            *pos += 1;
-            let mut prev = 0i64;
-            for _ in 0..n {
-                let z = get_varint(data, pos)?;
-                let d = ((z >> 1) as i64) ^ -((z & 1) as i64);
-                prev = prev.checked_add(d)?;
-                out.push((prev as f64 / 1000.0) as f32);
-            }
-        }
-        1 => {
-            *pos += 1;
-            for _ in 0..n {
-                let b = data.get(*pos..*pos + 4)?;
-                out.push(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-                *pos += 4;
-            }
-        }
-        _ => return None,
-    }
-    Some(out)
 }
 
 /// A postcard input that remembers how far decoding got, for the byte offset in errors.
@@ -330,10 +251,13 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
         ));
     }
     let (shell, used): (Shell<'static>, usize) = decode_postcard(name, &inflated, 0, "drill data")?;
+    // The scans' ranges stay in the inflated buffer, which they share.
+    inflated.shrink_to_fit();
+    let inflated = std::sync::Arc::new(inflated);
     let mut pos = used;
     let mut scans = Vec::with_capacity(shell.scans.len().min(inflated.len()));
     for (i, s) in shell.scans.into_iter().enumerate() {
-        let ranges_m = decode_ranges(&inflated, &mut pos).ok_or_else(|| {
+        let ranges_m = Ranges::parse(&inflated, &mut pos).ok_or_else(|| {
             FormatError::new(
                 name,
                 At::Item(format!("scan {i}")),
@@ -404,7 +328,7 @@ mod tests {
             roll_rad: 0.0,
             angle_min_rad: -1.0,
             angle_step_rad: 0.01,
-            ranges_m: ranges,
+            ranges_m: ranges.into(),
             xy: None,
         };
         // Whole millimetres (as a scanner reports), then arbitrary floats, then an empty scan.
@@ -419,7 +343,7 @@ mod tests {
         }
         // A scan in millimetres takes about a byte a beam before compression.
         let mut block = Vec::new();
-        encode_ranges(&[4.321, 4.322, 4.320], &mut block);
+        crate::drill::ranges::encode(&[4.321, 4.322, 4.320], &mut block);
         assert_eq!(block, vec![3, 0, 0xc2, 0x43, 2, 3]); // 4321 mm, +1, −2
     }
 

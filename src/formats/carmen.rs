@@ -278,7 +278,7 @@ fn push_scans(asm: &mut Assembly, node: NodeId, t0: f64, scans: Vec<RawScan>) {
             roll_rad: 0.0,
             angle_min_rad: s.angle_min_rad,
             angle_step_rad: s.angle_step_rad,
-            ranges_m: s.ranges_m,
+            ranges_m: s.ranges_m.into(),
             xy: Some([s.pose.x, s.pose.y]),
         });
     }

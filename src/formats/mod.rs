@@ -382,7 +382,7 @@ mod tests {
         assert_eq!(l.drill.fixes[1].xy, None);
         // 0.5004 s rounds to 500 ms.
         assert_eq!(l.drill.beacons[1].t_ms, 500);
-        assert_eq!(l.drill.scans[0].ranges_m, vec![1.0, 2.0, 3.0]);
+        assert_eq!(l.drill.scans[0].ranges_m.to_vec(), vec![1.0, 2.0, 3.0]);
         assert_eq!(l.warnings, vec!["ignored mydrill/README.md: not drill data".to_string()]);
     }
 

@@ -326,7 +326,7 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
                 roll_rad: deg("roll_deg", roll)?.to_radians() as f32,
                 angle_min_rad: deg("angle_min_deg", amin)?.to_radians(),
                 angle_step_rad: deg("angle_step_deg", astep)?.to_radians(),
-                ranges_m: parse_ranges(&name, line, ranges)?,
+                ranges_m: parse_ranges(&name, line, ranges)?.into(),
                 xy,
             };
             clock.check(&name, line, node, id, t_s)?;

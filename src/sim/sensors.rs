@@ -212,7 +212,7 @@ pub(crate) fn scans(
             roll_rad: roll as f32,
             angle_min_rad: site.beams.angle_min_rad,
             angle_step_rad: site.beams.angle_step_rad,
-            ranges_m,
+            ranges_m: ranges_m.into(),
             xy: None,
         });
     }
