@@ -115,6 +115,36 @@ impl FusedMap {
             .collect()
     }
 
+    /// [`FusedMap::boundary_field`] of the layers and weights, computed only on the cells
+    /// `x0..x1 × y0..y1` and written into those cells of `field` (one value per grid cell):
+    /// the same values, for a caller that reads only around a few scans of a large site.
+    pub fn boundary_field_within(
+        layers: &LayerSet,
+        w: &WeightSet,
+        wi: &IndoorWeightSet,
+        [x0, y0, x1, y1]: [usize; 4],
+        field: &mut [f32],
+    ) {
+        let (po, pm, co, cm) =
+            (layers.get(Layer::Po), layers.get(Layer::Pm), layers.get(Layer::Co), layers.get(Layer::Cm));
+        let (ipo, ipm) = (layers.get(Layer::InPo), layers.get(Layer::InPm));
+        let (a, b, c, d) = (w.w_po as f32, w.w_pm as f32, w.w_co as f32, w.w_cm as f32);
+        let (ia, ib) = (wi.w_po as f32, wi.w_pm as f32);
+        let (alpha, alpha_in) = (w.alpha as f32, wi.alpha as f32);
+        let width = layers.grid.width;
+        for y in y0..y1.min(layers.grid.height) {
+            for i in y * width + x0..y * width + x1.min(width) {
+                // The expressions of m_obs, m_obs_indoor, the indoor flag and boundary_field.
+                let indoor = ipo[i] + ipm[i] > po[i] + pm[i];
+                field[i] = if indoor {
+                    (ia * ipo[i] - ib * ipm[i]) - alpha_in
+                } else {
+                    (a * po[i] - b * pm[i] + c * co[i] - d * cm[i]) - alpha
+                };
+            }
+        }
+    }
+
     /// The map shown by default: after anti-aliasing.
     pub fn classes(&self) -> &[CellClass] {
         &self.after

@@ -38,7 +38,7 @@ pub use window::{Window, Windows, build_windows};
 
 use crate::drill::Drill;
 use crate::rng::Rng;
-use layers::{Channel, DeltaBuilder, Impulses, KernelBank, UNIT, WindowDelta};
+use layers::{Channel, DeltaBuilder, Impulses, KernelBank, LayerCache, UNIT, WindowDelta};
 use likelihood::{LabelRules, Labeler, LrsParams};
 use surface::SurfaceParams;
 use weights::{Evidence, HitEvidence, LinkEvidence, WeightFilter};
@@ -206,8 +206,13 @@ pub struct Engine {
     previous: Vec<Option<PositionLog>>,
     rng: Rng,
     /// The layers and scales the filter and anti-aliasing score against, refreshed every
-    /// `prior_every` windows.
-    prior: Option<(LayerSet, [f64; 4], [f64; 2])>,
+    /// `prior_every` windows: the layers are brought up to date with the deltas since the last
+    /// refresh (the first `prior_windows` of `deltas` are in them), at a cost proportional to
+    /// those labels rather than to the grid.
+    prior: Option<(LayerCache, [f64; 4], [f64; 2])>,
+    prior_windows: usize,
+    /// The boundary field placement reads, filled around each window's scans only.
+    field: Option<Vec<f32>>,
 }
 
 impl Engine {
@@ -231,6 +236,8 @@ impl Engine {
             previous: Vec::new(),
             rng,
             prior: None,
+            prior_windows: 0,
+            field: None,
             config,
         }
     }
@@ -266,6 +273,8 @@ impl Engine {
             + self.checkpoints.iter().map(Impulses::heap_bytes).sum::<usize>()
             + self.deltas.iter().map(WindowDelta::heap_bytes).sum::<usize>()
             + self.labeler.grid.len() * 12
+            + self.prior.as_ref().map_or(0, |p| p.0.heap_bytes())
+            + self.field.as_ref().map_or(0, |f| f.len() * 4)
     }
 
     fn scales(&self, imp: &Impulses) -> ([f64; 4], [f64; 2]) {
@@ -302,10 +311,23 @@ impl Engine {
         // engine that stops at k has the same prior as one that goes on.
         if needs_map && (self.prior.is_none() || k.is_multiple_of(self.config.prior_every.max(1))) {
             let (s, si) = self.scales(&self.head);
-            self.prior = Some((LayerSet::from_impulses(self.config.grid, &self.head, &self.kernels), s, si));
+            let mut cache = match self.prior.take() {
+                Some((cache, _, _)) => cache,
+                None => {
+                    self.prior_windows = 0;
+                    LayerCache::new(self.config.grid)
+                }
+            };
+            // Every delta with the labels as they are now: what the last one leaves is the full
+            // convolution of `head`, bit for bit (LayerCache::apply).
+            for delta in &self.deltas[self.prior_windows..] {
+                cache.apply(&self.head, delta, &self.kernels);
+            }
+            self.prior_windows = self.deltas.len();
+            self.prior = Some((cache, s, si));
         }
         let prior_state = if needs_map { self.prior.take() } else { None };
-        let prior = prior_state.as_ref().map(|p| &p.0);
+        let prior = prior_state.as_ref().map(|p| p.0.layers());
         let (prior_scales, prior_indoor_scales) = match &prior_state {
             Some((_, s, si)) => (*s, *si),
             None => self.scales(&self.head),
@@ -329,8 +351,7 @@ impl Engine {
             } else {
                 method.fixed_weights(&self.head)
             };
-            let field = FusedMap::fuse(prior, &w, &wi, None).boundary_field();
-            placements = self.place_scans(drill, window, &field);
+            placements = self.place_scans(drill, window, prior, &w, &wi);
         }
 
         self.prior = prior_state;
@@ -503,9 +524,20 @@ impl Engine {
         }
     }
 
-    fn place_scans(&mut self, drill: &Drill, window: &Window, field: &[f32]) -> Vec<Placement> {
+    /// Places one scan per scanning node of the window on the map of `prior` with weights
+    /// `w`, `wi` (Section IV-D).
+    fn place_scans(
+        &mut self,
+        drill: &Drill,
+        window: &Window,
+        prior: &LayerSet,
+        w: &WeightSet,
+        wi: &IndoorWeightSet,
+    ) -> Vec<Placement> {
         let mut out = Vec::new();
         let params = self.config.surface;
+        let grid = self.config.grid;
+        let mut scans = Vec::new();
         for log in &window.lrs {
             let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
             if pose.indoor && !self.rules.indoor {
@@ -513,11 +545,36 @@ impl Engine {
             }
             let Some(scan) = drill.scans.get(pose.scan) else { continue };
             let normals = normals::scan_normals(scan, pose.yaw_rad, &self.config.lrs, params.hits_per_scan);
+            scans.push((log.node, pose, normals));
+        }
+        if scans.is_empty() {
+            return out;
+        }
+        // The map's boundary field where the search can read it: around each scan, its
+        // farthest hit plus the largest shift the search tries (coarse steps to the cap, fine
+        // steps half a coarse step beyond, in both axes), plus the bilinear neighbours.
+        let field = self.field.get_or_insert_with(|| vec![0.0; grid.len()]);
+        let cap = params.max_shift_m.max(grid.cell_m * 0.5);
+        for (_, pose, normals) in &scans {
+            let far = normals.iter().map(|h| h.rel[0].hypot(h.rel[1])).fold(0.0, f64::max);
+            let reach = far + 1.5 * std::f64::consts::SQRT_2 * cap + 2.0 * grid.cell_m;
+            let [u0, v0] = grid.cell_from_world([pose.xy[0] - reach, pose.xy[1] - reach]);
+            let [u1, v1] = grid.cell_from_world([pose.xy[0] + reach, pose.xy[1] + reach]);
+            let clamp = |u: f64, n: usize| if u.is_finite() { u.clamp(0.0, n as f64) as usize } else { 0 };
+            let rect = [
+                clamp(u0.floor(), grid.width),
+                clamp(v0.floor(), grid.height),
+                clamp(u1.ceil() + 1.0, grid.width),
+                clamp(v1.ceil() + 1.0, grid.height),
+            ];
+            FusedMap::boundary_field_within(prior, w, wi, rect, field);
+        }
+        for (node, pose, normals) in scans {
             if let Some((shift, turn, score)) =
-                surface::place_scan(&self.config.grid, field, &normals, pose.xy, pose.sigma_m, &params)
+                surface::place_scan(&grid, field, &normals, pose.xy, pose.sigma_m, &params)
             {
                 out.push(Placement {
-                    node: log.node,
+                    node,
                     scan: pose.scan,
                     xy: [pose.xy[0] + shift[0], pose.xy[1] + shift[1]],
                     yaw_rad: pose.yaw_rad + turn,

@@ -15,7 +15,7 @@
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, UNIT, sample_field};
 use super::likelihood::{Beam, Labeler, LrsParams};
-use super::normals::{HitNormal, agreement};
+use super::normals::{HitNormal, agreements};
 use super::raster::walk_segment;
 use crate::drill::{NodeId, Scan};
 use serde::{Deserialize, Serialize};
@@ -89,16 +89,26 @@ pub fn pose_agreement(
         return 0.0;
     }
     let (c, s) = (libm::cos(turn), libm::sin(turn));
-    let mut acc = 0.0f32;
+    // The field at every posed hit inside the grid, then their agreements in one batch (the
+    // same values as one `agreement` call per hit, summed in hit order).
+    let len = normals.len();
+    let (mut m, mut g, mut n) = (Vec::with_capacity(len), Vec::with_capacity(len), Vec::with_capacity(len));
     for h in normals {
         let r = [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]];
         let p = [xy[0] + shift[0] + r[0], xy[1] + shift[1] + r[1]];
-        let n = [(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32];
-        if let Some((m, g)) = sample_field(grid, field, p) {
-            acc += agreement(m, g, n, d0_m);
+        if let Some((mh, gh)) = sample_field(grid, field, p) {
+            m.push(mh);
+            g.push(gh);
+            n.push([(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32]);
         }
     }
-    acc as f64 / normals.len() as f64
+    let mut agreement = Vec::new();
+    agreements(&m, &g, &n, d0_m, &mut agreement);
+    let mut acc = 0.0f32;
+    for a in agreement {
+        acc += a;
+    }
+    acc as f64 / len as f64
 }
 
 /// Searches the best pose of a scan; returns (shift, turn, mean agreement) if the agreement

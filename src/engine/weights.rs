@@ -246,17 +246,29 @@ impl WeightFilter {
         let mut parts: Vec<f64> = Vec::with_capacity(2);
         if !ev.hits.is_empty() || !ev.beam_cells.is_empty() {
             let d0 = self.params.d0_m as f32;
-            let mut acc = 0.0f64;
+            // M − α and ∇M of every hit for this particle, then their agreements in one
+            // batch (the same values as one `agreement` call per hit, summed in hit order).
+            let n_hits = ev.hits.len();
+            let (mut m, mut g, mut normals) =
+                (Vec::with_capacity(n_hits), Vec::with_capacity(n_hits), Vec::with_capacity(n_hits));
             for h in &ev.hits {
-                let mut m = -alpha;
-                let mut g = [0.0f32; 2];
+                let mut mh = -alpha;
+                let mut gh = [0.0f32; 2];
                 // Weights beyond `nw` are zero, so all four terms can be summed.
                 for ((wl, v), gl) in w.iter().zip(&h.values).zip(&h.grads) {
-                    m += wl * v;
-                    g[0] += wl * gl[0];
-                    g[1] += wl * gl[1];
+                    mh += wl * v;
+                    gh[0] += wl * gl[0];
+                    gh[1] += wl * gl[1];
                 }
-                acc += (super::normals::agreement(m, g, h.normal, d0) - 1.0) as f64;
+                m.push(mh);
+                g.push(gh);
+                normals.push(h.normal);
+            }
+            let mut agreement = Vec::new();
+            super::normals::agreements(&m, &g, &normals, d0, &mut agreement);
+            let mut acc = 0.0f64;
+            for a in agreement {
+                acc += (a - 1.0) as f64;
             }
             // The beams' own verdicts: a consistent map is movable where a beam passed and
             // obstacle just behind where it ended.
