@@ -73,6 +73,9 @@ mod native {
             json: bool,
             #[arg(long, default_value_t = 1)]
             seed: u64,
+            /// Override an engine parameter, e.g. `--param surface.enabled=false` (repeatable).
+            #[arg(long = "param", value_parser = parse_param)]
+            params: Vec<(String, String)>,
         },
         /// Score every method against the drill's ground truth over time.
         Eval {
@@ -130,8 +133,8 @@ mod native {
                 commands::simulate(&scenario, &out, seed, duration, scan_hz)
             }
             Command::Pack { drill, out } => commands::pack(&drill, &out),
-            Command::Fuse { drill, method, until, map_out, json, seed } => {
-                commands::fuse(&drill, method, until, &map_out, json, seed)
+            Command::Fuse { drill, method, until, map_out, json, seed, params } => {
+                commands::fuse(&drill, method, until, &map_out, json, seed, &params)
             }
             Command::Eval { drill, json, every, methods, seed, params } => {
                 commands::eval(&drill, &methods, every, json, seed, &params)

@@ -100,10 +100,14 @@ pub fn fuse(
     prefix: &Path,
     json: bool,
     seed: u64,
+    params: &[(String, String)],
 ) -> Result<()> {
     let drill = load(drill_path)?;
     let mut config = EngineConfig::for_drill(&drill, method)?;
     config.seed = seed;
+    for (k, v) in params {
+        config.set(k, v).map_err(|e| anyhow::anyhow!("--param {k}={v}: {e}"))?;
+    }
     let windows = crate::engine::build_windows(&drill, &config.window)?;
     let dt = config.window.window_s;
     let n = match until_s {
