@@ -98,6 +98,39 @@ fn scrubbing_back_equals_an_engine_that_stopped_there() {
 }
 
 #[test]
+fn ingesting_in_parts_equals_ingesting_whole_windows() {
+    // Budgets of one scan (a step per node), two scans, and more than a window holds.
+    let drill = block_drill(6, 40.0, Sources::clean(), 5).drill;
+    for method in [Method::Adaptive, Method::Empirical] {
+        let config = EngineConfig::for_drill(&drill, method).unwrap();
+        let windows = build_windows(&drill, &config.window).unwrap();
+        let whole = Engine::run(&drill, config.clone()).unwrap().0;
+        for budget in [1usize, 2, 1000] {
+            let mut parts = Engine::new(config.clone());
+            let mut steps = 0;
+            for w in &windows.windows {
+                loop {
+                    steps += 1;
+                    let done = parts.ingest_part(&drill, w, budget);
+                    // A window half-ingested is not yet a window of the engine.
+                    assert_eq!(parts.len(), w.k + done as usize);
+                    if done {
+                        break;
+                    }
+                }
+            }
+            let last = whole.len() - 1;
+            assert_eq!(parts.records(), whole.records(), "{method}, budget {budget}");
+            assert!(same(&parts.snapshot(last).unwrap(), &whole.snapshot(last).unwrap()));
+            say!("{method}, budget {budget}: {steps} steps for {} windows", windows.windows.len());
+            if budget == 1 {
+                assert!(steps >= 6 * windows.windows.len(), "one step per node");
+            }
+        }
+    }
+}
+
+#[test]
 fn the_same_logs_and_seed_give_the_same_bits() {
     let drill = block_drill(6, 60.0, Sources::clean(), 4).drill;
     let a = run(&drill, Method::Adaptive, 7);

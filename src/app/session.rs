@@ -28,11 +28,18 @@ pub struct MethodRun {
     pub scores: Vec<Score>,
 }
 
+/// Scans labelled in one step at most (whole nodes; at least one): a window of a 40 Hz drill
+/// (five scanners, 200 scans, about 15 ms natively) then takes several steps of a few
+/// milliseconds, so that one frame's slice of work stays within its budget.
+pub const SCANS_PER_STEP: usize = 40;
+
 /// What one call of [`Session::step`] did, for the progress bar.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Work {
     /// Ingested window `k` of the method.
     Ingested(Method, usize),
+    /// Ingested part of window `k` of the method (a window of many scans takes several steps).
+    Part(Method, usize),
     /// Nothing left to do.
     Idle,
 }
@@ -123,7 +130,8 @@ impl Session {
         self.baseline_crr
     }
 
-    /// Does one unit of work: the next window of `first`, else of another requested method.
+    /// Does one unit of work: the next window (or part of it) of `first`, else of another
+    /// requested method.
     pub fn step(&mut self, first: Method) -> Work {
         let total = self.total();
         let method = if self.runs.get(&first).is_some_and(|r| r.engine.len() < total) {
@@ -135,7 +143,9 @@ impl Session {
         let Some(run) = self.runs.get_mut(&method) else { return Work::Idle };
         let k = run.engine.len();
         let Some(window) = self.windows.windows.get(k) else { return Work::Idle };
-        run.engine.ingest(&self.drill, window);
+        if !run.engine.ingest_part(&self.drill, window, SCANS_PER_STEP) {
+            return Work::Part(method, k);
+        }
         if let Some(truth) = &self.truth
             && ((k + 1).is_multiple_of(self.score_every) || k + 1 == total)
             && let Some(snap) = run.engine.snapshot(k)

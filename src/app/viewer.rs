@@ -282,13 +282,14 @@ impl ViewerApp {
         let budget = ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 });
         let start = Instant::now();
         let mut n = 0;
-        // At least one window a frame; then another only if one more like the last fits.
+        // At least one step a frame; then another only if one more like the last fits.
         loop {
             let t = Instant::now();
-            if s.step(method) == Work::Idle {
-                break;
+            match s.step(method) {
+                Work::Idle => break,
+                Work::Ingested(..) => n += 1,
+                Work::Part(..) => {}
             }
-            n += 1;
             if start.elapsed() + t.elapsed() >= budget {
                 break;
             }

@@ -213,6 +213,19 @@ pub struct Engine {
     prior_windows: usize,
     /// The boundary field placement reads, filled around each window's scans only.
     field: Option<Vec<f32>>,
+    /// A window whose ingest has begun and not finished ([`Engine::ingest_part`]).
+    pending: Option<PendingWindow>,
+}
+
+/// What the first part of a window's ingest decided, kept until its labels are done.
+#[derive(Clone, Debug)]
+struct PendingWindow {
+    k: usize,
+    out_est: Estimate,
+    in_est: Estimate,
+    placements: Vec<Placement>,
+    /// The next node whose logs are to be labelled.
+    next_node: usize,
 }
 
 impl Engine {
@@ -238,6 +251,7 @@ impl Engine {
             prior: None,
             prior_windows: 0,
             field: None,
+            pending: None,
             config,
         }
     }
@@ -298,6 +312,52 @@ impl Engine {
 
     /// Ingests the next window (`window.k` must equal [`Engine::len`]; windows come in order).
     pub fn ingest(&mut self, drill: &Drill, window: &Window) {
+        while !self.ingest_part(drill, window, usize::MAX) {}
+    }
+
+    /// Ingests part of the next window: the weights and placements first, then the labels of
+    /// nodes until about `scan_budget` scans have been labelled (at least one node), and, once
+    /// every node is labelled, the rest. Returns true when the window is complete. Call it
+    /// with the same window until it returns true; the result is that of [`Engine::ingest`],
+    /// bit for bit. A viewer uses it to keep its frames short while a 40 Hz drill comes in.
+    pub fn ingest_part(&mut self, drill: &Drill, window: &Window, scan_budget: usize) -> bool {
+        let mut pending = match self.pending.take() {
+            Some(p) => p,
+            None => self.begin_window(drill, window),
+        };
+        debug_assert_eq!(pending.k, window.k, "ingest_part: a window was left half-ingested");
+        let rules = self.rules;
+        let lrs = self.config.lrs;
+        let mut scans = 0usize;
+        while let Some(current) = window.positions.get(pending.next_node) {
+            if scans > 0 && scans >= scan_budget {
+                self.pending = Some(pending);
+                return false;
+            }
+            let node = pending.next_node;
+            let poses = window.lrs.iter().find(|l| l.node as usize == node).map_or(&[][..], |l| &l.scans[..]);
+            let previous = self.previous.get(node).and_then(|p| p.as_ref());
+            likelihood::label_node_window(
+                &mut self.labeler,
+                &drill.scans,
+                poses,
+                previous,
+                current.as_ref(),
+                &rules,
+                &lrs,
+                &self.kernels,
+                &mut self.delta,
+            );
+            scans += poses.len().max(1);
+            pending.next_node += 1;
+        }
+        self.finish_window(drill, window, pending);
+        true
+    }
+
+    /// The part of a window before its labels: the prior map, the weights W^k and the
+    /// placements of anti-aliasing.
+    fn begin_window(&mut self, drill: &Drill, window: &Window) -> PendingWindow {
         let k = self.records.len();
         if self.previous.len() < drill.nodes.len() {
             self.previous.resize(drill.nodes.len(), None);
@@ -353,9 +413,25 @@ impl Engine {
             };
             placements = self.place_scans(drill, window, prior, &w, &wi);
         }
-
         self.prior = prior_state;
-        self.label_window(drill, window, &placements);
+        PendingWindow { k, out_est, in_est, placements, next_node: 0 }
+    }
+
+    /// The part of a window after its nodes' labels: communication and anti-aliasing labels,
+    /// the delta, and the window's record.
+    fn finish_window(&mut self, drill: &Drill, window: &Window, pending: PendingWindow) {
+        let PendingWindow { k, out_est, in_est, placements, .. } = pending;
+        let method = self.config.method;
+        if self.rules.comm {
+            for log in &window.comms {
+                comm::label_comm_log(&mut self.labeler, log, self.config.radio_range_m, &mut self.delta);
+            }
+        }
+        let lrs = self.config.lrs;
+        for p in &placements {
+            let Some(scan) = drill.scans.get(p.scan) else { continue };
+            surface::vote_scan(&mut self.labeler, scan, p.xy, p.yaw_rad, &lrs, &mut self.delta);
+        }
         let delta = self.delta.finish();
         if k.is_multiple_of(self.config.checkpoint_every.max(1)) {
             self.checkpoints.push(self.head.clone());
@@ -380,35 +456,6 @@ impl Engine {
         self.deltas.push(delta);
         for (prev, cur) in self.previous.iter_mut().zip(&window.positions) {
             *prev = *cur;
-        }
-    }
-
-    fn label_window(&mut self, drill: &Drill, window: &Window, placements: &[Placement]) {
-        let rules = self.rules;
-        let lrs = self.config.lrs;
-        for (node, current) in window.positions.iter().enumerate() {
-            let poses = window.lrs.iter().find(|l| l.node as usize == node).map_or(&[][..], |l| &l.scans[..]);
-            let previous = self.previous.get(node).and_then(|p| p.as_ref());
-            likelihood::label_node_window(
-                &mut self.labeler,
-                &drill.scans,
-                poses,
-                previous,
-                current.as_ref(),
-                &rules,
-                &lrs,
-                &self.kernels,
-                &mut self.delta,
-            );
-        }
-        if rules.comm {
-            for log in &window.comms {
-                comm::label_comm_log(&mut self.labeler, log, self.config.radio_range_m, &mut self.delta);
-            }
-        }
-        for p in placements {
-            let Some(scan) = drill.scans.get(p.scan) else { continue };
-            surface::vote_scan(&mut self.labeler, scan, p.xy, p.yaw_rad, &lrs, &mut self.delta);
         }
     }
 
