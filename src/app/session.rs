@@ -205,6 +205,37 @@ mod tests {
     }
 
     #[test]
+    fn a_window_of_many_scans_takes_several_steps() {
+        // Two scanning nodes walking east with 45 scans a second each: a window holds 90 scans,
+        // more than one step's SCANS_PER_STEP, so its nodes are labelled in separate steps.
+        let mut d = walk();
+        d.nodes = vec![NodeInfo { name: "n01".into(), lrs: true }, NodeInfo { name: "n02".into(), lrs: true }];
+        let second: Vec<PositionFix> = d.fixes.iter().map(|f| PositionFix { node: 1, ..*f }).collect();
+        d.fixes.extend(second);
+        d.fixes.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+        for i in 0..20 * 45 {
+            for node in 0..2 {
+                d.scans.push(crate::drill::Scan {
+                    t_s: i as f64 / 45.0,
+                    node,
+                    yaw_rad: 0.0,
+                    pitch_rad: 0.0,
+                    roll_rad: 0.0,
+                    angle_min_rad: -1.0,
+                    angle_step_rad: 0.1,
+                    ranges_m: vec![3.0; 21].into(),
+                    xy: None,
+                });
+            }
+        }
+        let mut s = Session::new("scans".into(), d, vec![], Method::Empirical).unwrap();
+        assert_eq!(s.step(Method::Empirical), Work::Part(Method::Empirical, 0));
+        assert_eq!(s.step(Method::Empirical), Work::Ingested(Method::Empirical, 0));
+        while s.step(Method::Empirical) != Work::Idle {}
+        assert!(s.complete(Method::Empirical));
+    }
+
+    #[test]
     fn a_drill_without_data_finishes_at_once() {
         let d = Drill { nodes: vec![NodeInfo { name: "n01".into(), lrs: true }], ..Drill::default() };
         match Session::new("empty".into(), d, vec![], Method::Adaptive) {
