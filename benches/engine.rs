@@ -105,6 +105,28 @@ fn per_window(drill: &Drill, method: Method) -> (Engine, Vec<f64>) {
     (engine, times)
 }
 
+/// Scans a viewer step labels at most (`app::session::SCANS_PER_STEP`).
+const SCANS_PER_STEP: usize = 40;
+
+/// Ingest in the viewer's steps (`Engine::ingest_part`); the seconds of each step.
+fn per_step(drill: &Drill, method: Method) -> Vec<f64> {
+    let config = config(drill, method);
+    let windows = build_windows(drill, &config.window).unwrap_or_else(|e| panic!("{e}"));
+    let mut engine = Engine::new(config);
+    let mut times = Vec::new();
+    for w in &windows.windows {
+        loop {
+            let t = Instant::now();
+            let done = engine.ingest_part(drill, w, SCANS_PER_STEP);
+            times.push(t.elapsed().as_secs_f64());
+            if done {
+                break;
+            }
+        }
+    }
+    times
+}
+
 /// Seconds of `count` snapshots at seeded random windows.
 fn snapshots(engine: &Engine, count: usize, seed: u64) -> Vec<f64> {
     let mut rng = rescuemap::rng::Rng::new(seed);
@@ -202,6 +224,14 @@ fn heavy(c: &mut Criterion) {
     if let Some(engine) = adaptive {
         random_access("heavy", &engine);
     }
+    let steps = per_step(&drill, Method::Adaptive);
+    println!(
+        "heavy, adaptive in the viewer's steps of {SCANS_PER_STEP} scans: {} steps, p50 {} ms, p95 {} ms, max {} ms\n",
+        steps.len(),
+        ms(percentile(&steps, 0.5)),
+        ms(percentile(&steps, 0.95)),
+        ms(percentile(&steps, 1.0))
+    );
     println!(
         "heavy, peak resident memory of the bench process: {before:.0} MB before simulating, {after_sim:.0} MB after, {:.0} MB after ingesting (see scripts/bench.sh for a process of its own)\n",
         peak_rss_mb()

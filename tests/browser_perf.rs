@@ -137,9 +137,43 @@ async fn b_standard() {
     }
 }
 
+/// Ingests in the viewer's steps (`Engine::ingest_part` with `app::session::SCANS_PER_STEP`
+/// scans), timing each step: what one frame's slice of work can overrun its budget by.
+async fn ingest_in_steps(name: &str, drill: &Drill, method: Method) {
+    let config = EngineConfig::for_drill(drill, method).unwrap();
+    let windows = build_windows(drill, &config.window).unwrap();
+    let mut engine = Engine::new(config);
+    let mut per = Vec::new();
+    let mut since_yield = 0.0;
+    for w in &windows.windows {
+        loop {
+            let t = now_ms();
+            let done = engine.ingest_part(drill, w, 40);
+            let dt = now_ms() - t;
+            per.push(dt);
+            since_yield += dt;
+            if since_yield > 100.0 {
+                yield_to_browser().await;
+                since_yield = 0.0;
+            }
+            if done {
+                break;
+            }
+        }
+    }
+    console_log!(
+        "{name} {method} in the viewer's steps of 40 scans: {} steps, p50 {:.2} ms, p95 {:.2} ms, max {:.2} ms",
+        per.len(),
+        percentile(&per, 0.5),
+        percentile(&per, 0.95),
+        percentile(&per, 1.0)
+    );
+}
+
 #[wasm_bindgen_test]
 async fn c_heavy() {
     let drill = simulated(FIELD_B, |s| s.sensors.lrs.rate_hz = 40.0);
+    ingest_in_steps("heavy", &drill, Method::Adaptive).await;
     let engine = ingest("heavy", &drill, Method::Adaptive).await;
     random_access("heavy", &engine, 100).await;
     console_log!("heavy: wasm memory after simulating and ingesting {:.0} MB", memory_mb());

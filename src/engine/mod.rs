@@ -74,6 +74,10 @@ pub struct EngineConfig {
     pub checkpoint_every: usize,
     /// Windows between refreshes of the map the weight filter and anti-aliasing score against.
     pub prior_every: usize,
+    /// Measure the filter's weights relative to the `empirical` method's (w = 1 each is the
+    /// empirical map, so the prior is centred on it; see [`Engine`]'s scales). When false, each
+    /// layer is divided by its mean alone, and w = 1 each is a different map.
+    pub relative_weights: bool,
     pub seed: u64,
 }
 
@@ -100,6 +104,15 @@ impl EngineConfig {
             "filter.d0_m" => f.d0_m = num()?,
             "filter.hits_per_scan" => f.hits_per_scan = num()? as usize,
             "filter.links_per_window" => f.links_per_window = num()? as usize,
+            "filter.prior_kappa" => f.prior_kappa = num()?,
+            "filter.point" => {
+                f.point = match value {
+                    "density" => weights::Point::Density,
+                    "mean" => weights::Point::Mean,
+                    _ => return Err(format!("{key}: expected density or mean, got {value:?}")),
+                }
+            }
+            "filter.relative" => self.relative_weights = value == "true" || value == "1",
             "filter.combine" => {
                 f.combine = match value {
                     "product" => weights::Combine::Product,
@@ -159,6 +172,7 @@ impl EngineConfig {
             surface: SurfaceParams::default(),
             checkpoint_every,
             prior_every: 4,
+            relative_weights: true,
             seed: 1,
         })
     }
@@ -172,7 +186,8 @@ pub struct WindowRecord {
     /// The weights of the map at this window, on raw layers.
     pub weights: WeightSet,
     pub indoor_weights: IndoorWeightSet,
-    /// s_l: the mean of each outdoor layer over observed cells (what normalised weights divide).
+    /// s_l: what normalised weights divide (the mean of each outdoor layer over observed cells,
+    /// relative to the empirical weights when `relative_weights`).
     pub scales: [f64; 4],
     pub indoor_scales: [f64; 2],
     pub placements: Vec<Placement>,
@@ -291,13 +306,18 @@ impl Engine {
             + self.field.as_ref().map_or(0, |f| f.len() * 4)
     }
 
+    /// The scales s_l the filter's normalised weights divide (raw w_l = normalised w_l / s_l).
+    /// Each starts as the mean of its layer over observed cells; with `relative_weights` it is
+    /// then divided by the layer's empirical weight e_l (`Method::Empirical`) and multiplied by
+    /// the common s̄ = Σ e_l·s_l / 4, so that w = 1 each is the empirical map and the normalised
+    /// layers still average about one.
     fn scales(&self, imp: &Impulses) -> ([f64; 4], [f64; 2]) {
         let mean = |total: f64, support: usize| {
             if total > 0.0 && support > 0 { total / UNIT as f64 / support as f64 } else { 1.0 }
         };
         let out_mass = self.kernels.outdoor.mass();
-        let outdoor = std::array::from_fn(|l| mean(out_mass * imp.totals[l] as f64, imp.support_outdoor));
-        let indoor = std::array::from_fn(|i| {
+        let mut outdoor: [f64; 4] = std::array::from_fn(|l| mean(out_mass * imp.totals[l] as f64, imp.support_outdoor));
+        let mut indoor: [f64; 2] = std::array::from_fn(|i| {
             let layer = if i == 0 { Layer::InPo } else { Layer::InPm };
             let total: f64 = (0..layers::INDOOR_BINS)
                 .map(|b| {
@@ -307,6 +327,15 @@ impl Engine {
                 .sum();
             mean(total, imp.support_indoor)
         });
+        if self.config.relative_weights {
+            let (e, ei) = Method::Empirical.fixed_weights(imp);
+            let e = [e.w_po, e.w_pm, e.w_co, e.w_cm];
+            let bar = (0..4).map(|l| e[l] * outdoor[l]).sum::<f64>() / 4.0;
+            outdoor = std::array::from_fn(|l| bar / e[l]);
+            let ei = [ei.w_po, ei.w_pm];
+            let bar = (ei[0] * indoor[0] + ei[1] * indoor[1]) / 2.0;
+            indoor = std::array::from_fn(|i| bar / ei[i]);
+        }
         (outdoor, indoor)
     }
 

@@ -3,16 +3,26 @@
 //! The posterior P(W^k | logs through k) is carried by a particle filter: each window the
 //! particles take a Gaussian random-walk step (the transition P(W^k | W^(k−1)) "with mean 0"),
 //! are weighted by the likelihood P(L^k, C^k, P^k | W^k), and are resampled when the effective
-//! sample size falls below half. The estimate is the particle of highest posterior density (a
-//! kernel density estimate over the weighted particles, bandwidth = the random-walk step), with
-//! the weighted standard deviation as the spread.
+//! sample size falls below half. The estimate is the posterior mean (`Point::Mean`; the particle
+//! of highest kernel-density posterior is `Point::Density`), with the weighted standard
+//! deviation as the spread.
 //!
 //! Choices the paper leaves open, and why (docs/engine.md has the measurements):
 //! - Scale. M ≥ α is unchanged when all weights and α scale together, so the weights live on
-//!   the simplex Σw = 4 (outdoor) or Σw = 2 (indoor), where w = 1 each is the empirical map, and
-//!   they multiply layers normalised by their mean over observed cells (Ĥ_l = H_l / s_l, so a
-//!   weight compares like with like and α is in units of "one mean cell"). The weights applied
-//!   to raw H are w_l / s_l, which [`Estimate::raw`] returns.
+//!   the simplex Σw = 4 (outdoor) or Σw = 2 (indoor) and multiply normalised layers
+//!   Ĥ_l = H_l / s_l. s_l is the layer's mean over observed cells divided by its empirical
+//!   weight e_l (Section V-B-2, `Method::Empirical`) and times the common Σ e_l·s_l / 4, so that
+//!   w = 1 each is the empirical map at every window and the Ĥ_l still average about one (α is
+//!   in units of "one mean cell"). The weights applied to raw H are w_l / s_l, which
+//!   [`Estimate::raw`] returns.
+//! - Prior. The paper's recursion needs P(W^0); the empirical weights are the prior knowledge
+//!   it has, so the particles start from a symmetric Dirichlet(κ) on the simplex, centred on
+//!   w = 1 each (κ = 20: about ±0.2 a weight; κ = 1 is uniform), plus one particle exactly there.
+//! - Evidence per window. The hits of a scan share its pose error and all of a window's items
+//!   score the same map, so they are far from independent; each source's window counts as
+//!   `items` = 4 items whatever its size. Summed over hundreds of items, a window's evidence
+//!   outweighed any prior and the estimate wandered around the empirical weights, which on the
+//!   simulated fields are already a local optimum of the CRR (docs/engine.md).
 //! - Predictive likelihood. Window k's logs are scored against the map through window k − 1:
 //!   a map always agrees with the logs that built it, which would reward whichever layers a
 //!   window's own logs fill.
@@ -64,7 +74,8 @@ pub struct FilterParams {
     pub tau_comm: f64,
     pub combine: Combine,
     /// When positive, each source's evidence in a window counts as this many items whatever
-    /// its size (so a source with many items does not outvote one with few); 0 sums them.
+    /// its size (a tempered likelihood: the items share pose errors and the map, and a source
+    /// with many items does not outvote one with few); 0 sums them.
     pub items: f64,
     /// Weight of one beam-cell verdict next to one normal agreement in P(L, P | W); 0 leaves
     /// P(L, P | W) to the normals alone, as in the paper.
@@ -77,6 +88,20 @@ pub struct FilterParams {
     pub hits_per_scan: usize,
     /// Links scored per window (a seeded sample when there are more).
     pub links_per_window: usize,
+    /// Concentration κ of the symmetric Dirichlet prior the particles start from: 1 is uniform
+    /// on the simplex, larger κ gathers them around w = 1 each (the empirical weights).
+    pub prior_kappa: f64,
+    /// What the filter reports as W^k.
+    pub point: Point,
+}
+
+/// The point estimate of W^k taken from the particles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Point {
+    /// The particle of highest kernel-density posterior.
+    Density,
+    /// The posterior mean (on the simplex, since the simplex is convex).
+    Mean,
 }
 
 impl Default for FilterParams {
@@ -91,12 +116,14 @@ impl Default for FilterParams {
             beta_comm: 0.25,
             tau_comm: 0.5,
             combine: Combine::Product,
-            items: 0.0,
+            items: 4.0,
             beam_weight: 1.0,
             beams_per_scan: 24,
             d0_m: 1.5,
             hits_per_scan: 48,
             links_per_window: 48,
+            prior_kappa: 20.0,
+            point: Point::Mean,
         }
     }
 }
@@ -155,7 +182,7 @@ pub struct Evidence {
 /// The filter's answer for one window.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
 pub struct Estimate {
-    /// The highest-density particle (normalised units).
+    /// The point estimate the map uses (normalised units; `FilterParams::point`).
     pub map: WeightVector,
     pub mean: WeightVector,
     pub std: WeightVector,
@@ -172,6 +199,31 @@ impl Estimate {
             w[l] /= scales[l].max(1e-12);
         }
         w
+    }
+}
+
+/// A Gamma(κ, 1) variate (Marsaglia and Tsang; κ = 1 is the exponential).
+fn gamma(rng: &mut Rng, kappa: f64) -> f64 {
+    if kappa == 1.0 {
+        return -libm::log(1.0 - rng.uniform());
+    }
+    if kappa < 1.0 {
+        return gamma(rng, kappa + 1.0) * libm::pow(1.0 - rng.uniform(), 1.0 / kappa);
+    }
+    let d = kappa - 1.0 / 3.0;
+    let c = 1.0 / libm::sqrt(9.0 * d);
+    loop {
+        let x = rng.normal();
+        // Cubed by multiplication, the same bits on every platform.
+        let t = 1.0 + c * x;
+        let v = t * t * t;
+        if v <= 0.0 {
+            continue;
+        }
+        let u = 1.0 - rng.uniform();
+        if libm::log(u) < 0.5 * x * x + d - d * v + d * libm::log(v) {
+            return d * v;
+        }
     }
 }
 
@@ -205,9 +257,10 @@ impl WeightFilter {
                 // One particle starts at the empirical guess w = 1, α = 0.
                 x[..n_weights].fill(1.0);
             } else {
-                // Uniform on the simplex: normalised exponentials.
+                // Symmetric Dirichlet(κ) on the simplex: normalised Gamma(κ) variates (κ = 1,
+                // exponentials, is uniform).
                 for v in x.iter_mut().take(n_weights) {
-                    *v = -libm::log(1.0 - rng.uniform());
+                    *v = gamma(&mut rng, params.prior_kappa.max(1e-3));
                 }
                 let s: f64 = x[..n_weights].iter().sum();
                 for v in x.iter_mut().take(n_weights) {
@@ -377,6 +430,9 @@ impl WeightFilter {
             *v = v.sqrt();
         }
         let ess = 1.0 / w.iter().map(|v| v * v).sum::<f64>();
+        if self.params.point == Point::Mean {
+            return Estimate { map: mean, mean, std, ess, updated };
+        }
         // Highest posterior density among the particles: a kernel density estimate with
         // Silverman's bandwidth per dimension (never below the random-walk step), so that the
         // estimate follows the bulk of the posterior rather than its heaviest single particle.
