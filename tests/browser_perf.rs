@@ -67,8 +67,10 @@ fn simulated(text: &str, edit: impl FnOnce(&mut Scenario)) -> Drill {
     drill
 }
 
-/// Ingests every window, timing each; prints the totals and returns the engine.
-async fn ingest(name: &str, drill: &Drill, method: Method) -> Engine {
+/// Ingests every window in steps of at most `step_scans` scans (`Engine::ingest_part`;
+/// `usize::MAX` takes whole windows, 40 is the viewer's `app::session::SCANS_PER_STEP`), timing
+/// each step; prints the totals and returns the engine.
+async fn ingest(name: &str, drill: &Drill, method: Method, step_scans: usize) -> Engine {
     let config = EngineConfig::for_drill(drill, method).unwrap();
     let t0 = now_ms();
     let windows = build_windows(drill, &config.window).unwrap();
@@ -77,18 +79,24 @@ async fn ingest(name: &str, drill: &Drill, method: Method) -> Engine {
     let mut per = Vec::with_capacity(windows.windows.len());
     let mut since_yield = 0.0;
     for w in &windows.windows {
-        let t = now_ms();
-        engine.ingest(drill, w);
-        let dt = now_ms() - t;
-        per.push(dt);
-        since_yield += dt;
-        if since_yield > 100.0 {
-            yield_to_browser().await;
-            since_yield = 0.0;
+        loop {
+            let t = now_ms();
+            let done = engine.ingest_part(drill, w, step_scans);
+            let dt = now_ms() - t;
+            per.push(dt);
+            since_yield += dt;
+            if since_yield > 100.0 {
+                yield_to_browser().await;
+                since_yield = 0.0;
+            }
+            if done {
+                break;
+            }
         }
     }
+    let steps = if step_scans == usize::MAX { "windows".to_string() } else { format!("steps of {step_scans} scans") };
     console_log!(
-        "{name} {method}: ingest {:.3} s ({} windows; per window p50 {:.2} ms, p95 {:.2} ms, max {:.2} ms); engine {:.1} MB; wasm memory {:.0} MB",
+        "{name} {method}: ingest {:.3} s ({} {steps}; per step p50 {:.2} ms, p95 {:.2} ms, max {:.2} ms); engine {:.1} MB; wasm memory {:.0} MB",
         (windowing + per.iter().sum::<f64>()) / 1e3,
         per.len(),
         percentile(&per, 0.5),
@@ -127,9 +135,9 @@ async fn b_standard() {
     let drill = simulated(FIELD_B, |_| {});
     for method in Method::ALL {
         // Three runs of each, to see the spread.
-        let mut engine = ingest("standard", &drill, method).await;
+        let mut engine = ingest("standard", &drill, method, usize::MAX).await;
         for _ in 0..2 {
-            engine = ingest("standard", &drill, method).await;
+            engine = ingest("standard", &drill, method, usize::MAX).await;
         }
         if method == Method::Adaptive {
             random_access("standard", &engine, 200).await;
@@ -137,44 +145,11 @@ async fn b_standard() {
     }
 }
 
-/// Ingests in the viewer's steps (`Engine::ingest_part` with `app::session::SCANS_PER_STEP`
-/// scans), timing each step: what one frame's slice of work can overrun its budget by.
-async fn ingest_in_steps(name: &str, drill: &Drill, method: Method) {
-    let config = EngineConfig::for_drill(drill, method).unwrap();
-    let windows = build_windows(drill, &config.window).unwrap();
-    let mut engine = Engine::new(config);
-    let mut per = Vec::new();
-    let mut since_yield = 0.0;
-    for w in &windows.windows {
-        loop {
-            let t = now_ms();
-            let done = engine.ingest_part(drill, w, 40);
-            let dt = now_ms() - t;
-            per.push(dt);
-            since_yield += dt;
-            if since_yield > 100.0 {
-                yield_to_browser().await;
-                since_yield = 0.0;
-            }
-            if done {
-                break;
-            }
-        }
-    }
-    console_log!(
-        "{name} {method} in the viewer's steps of 40 scans: {} steps, p50 {:.2} ms, p95 {:.2} ms, max {:.2} ms",
-        per.len(),
-        percentile(&per, 0.5),
-        percentile(&per, 0.95),
-        percentile(&per, 1.0)
-    );
-}
-
 #[wasm_bindgen_test]
 async fn c_heavy() {
     let drill = simulated(FIELD_B, |s| s.sensors.lrs.rate_hz = 40.0);
-    ingest_in_steps("heavy", &drill, Method::Adaptive).await;
-    let engine = ingest("heavy", &drill, Method::Adaptive).await;
+    ingest("heavy", &drill, Method::Adaptive, 40).await;
+    let engine = ingest("heavy", &drill, Method::Adaptive, usize::MAX).await;
     random_access("heavy", &engine, 100).await;
     console_log!("heavy: wasm memory after simulating and ingesting {:.0} MB", memory_mb());
 }
@@ -182,7 +157,7 @@ async fn c_heavy() {
 #[wasm_bindgen_test]
 async fn a_large() {
     let drill = simulated(LARGE, |_| {});
-    let engine = ingest("large", &drill, Method::Adaptive).await;
+    let engine = ingest("large", &drill, Method::Adaptive, usize::MAX).await;
     random_access("large", &engine, 5).await;
     console_log!("large: wasm memory after simulating and ingesting {:.0} MB", memory_mb());
 }
