@@ -74,8 +74,18 @@ pub struct Placement {
     pub score: f64,
 }
 
+/// Buffers of [`pose_agreement`], reused across the poses of a search.
+#[derive(Clone, Debug, Default)]
+pub struct PoseScratch {
+    m: Vec<f32>,
+    g: Vec<[f32; 2]>,
+    n: Vec<[f32; 2]>,
+    agreement: Vec<f32>,
+}
+
 /// The mean agreement of the scan's normals posed at (xy + shift, turned) with `field`
 /// (M − α over the grid).
+#[allow(clippy::too_many_arguments)]
 pub fn pose_agreement(
     grid: &GridSpec,
     field: &[f32],
@@ -84,6 +94,7 @@ pub fn pose_agreement(
     shift: [f64; 2],
     turn: f64,
     d0_m: f32,
+    scratch: &mut PoseScratch,
 ) -> f64 {
     if normals.is_empty() {
         return 0.0;
@@ -92,7 +103,10 @@ pub fn pose_agreement(
     // The field at every posed hit inside the grid, then their agreements in one batch (the
     // same values as one `agreement` call per hit, summed in hit order).
     let len = normals.len();
-    let (mut m, mut g, mut n) = (Vec::with_capacity(len), Vec::with_capacity(len), Vec::with_capacity(len));
+    let PoseScratch { m, g, n, agreement } = scratch;
+    m.clear();
+    g.clear();
+    n.clear();
     for h in normals {
         let r = [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]];
         let p = [xy[0] + shift[0] + r[0], xy[1] + shift[1] + r[1]];
@@ -102,10 +116,9 @@ pub fn pose_agreement(
             n.push([(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32]);
         }
     }
-    let mut agreement = Vec::new();
-    agreements(&m, &g, &n, d0_m, &mut agreement);
+    agreements(m, g, n, d0_m, agreement);
     let mut acc = 0.0f32;
-    for a in agreement {
+    for &a in agreement.iter() {
         acc += a;
     }
     acc as f64 / len as f64
@@ -131,26 +144,25 @@ pub fn place_scan(
     // verdict use them all.
     let sparse: Vec<HitNormal> = normals.iter().step_by(2).copied().collect();
     // Log posterior of a pose: the agreement likelihood plus the log error densities.
-    let score_with = |hits: &[HitNormal], shift: [f64; 2], turn: f64| {
+    let mut scratch = PoseScratch::default();
+    let mut score_with = |hits: &[HitNormal], shift: [f64; 2], turn: f64| {
         let n = hits.len() as f64;
-        let a = pose_agreement(grid, field, hits, xy, shift, turn, d0);
+        let a = pose_agreement(grid, field, hits, xy, shift, turn, d0, &mut scratch);
         let log_prior = -(shift[0] * shift[0] + shift[1] * shift[1]) / (2.0 * sigma * sigma)
             - (turn * turn) / (2.0 * params.heading_sigma_rad * params.heading_sigma_rad);
         (params.beta * n * (a - 1.0) + log_prior, a)
     };
-    let score = |shift: [f64; 2], turn: f64| score_with(normals, shift, turn);
-    let coarse_score = |shift: [f64; 2], turn: f64| score_with(&sparse, shift, turn);
     let steps = |max: f64, step: f64| -> Vec<f64> {
         let n = (max / step).floor() as i64;
         (-n..=n).map(|i| i as f64 * step).collect()
     };
     let coarse_step = params.coarse_step_m.min(max_shift);
     let mut coarse = Vec::new();
-    let mut centre = ([0.0, 0.0], 0.0, coarse_score([0.0, 0.0], 0.0));
+    let mut centre = ([0.0, 0.0], 0.0, score_with(&sparse, [0.0, 0.0], 0.0));
     for &dx in &steps(max_shift, coarse_step) {
         for &dy in &steps(max_shift, coarse_step) {
             for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
-                let s = coarse_score([dx, dy], dt);
+                let s = score_with(&sparse, [dx, dy], dt);
                 // Rivals are judged at full resolution below, so keep the coarse scores scaled.
                 coarse.push(([dx, dy], dt, s.0));
                 if s.0 > centre.2.0 {
@@ -160,13 +172,13 @@ pub fn place_scan(
         }
     }
     let (fine, fine_turn) = (coarse_step / 4.0, params.coarse_turn_rad / 3.0);
-    let mut best = (centre.0, centre.1, score(centre.0, centre.1));
+    let mut best = (centre.0, centre.1, score_with(normals, centre.0, centre.1));
     for i in -2..=2 {
         for j in -2..=2 {
             for t in -1..=1 {
                 let shift = [centre.0[0] + i as f64 * fine, centre.0[1] + j as f64 * fine];
                 let turn = centre.1 + t as f64 * fine_turn;
-                let s = score(shift, turn);
+                let s = score_with(normals, shift, turn);
                 if s.0 > best.2.0 {
                     best = (shift, turn, s);
                 }
@@ -181,7 +193,7 @@ pub fn place_scan(
         .iter()
         .filter(|(s, _, _)| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m)
         .max_by(|a, b| a.2.total_cmp(&b.2))
-        .map_or(f64::NEG_INFINITY, |&(s, t, _)| score(s, t).0);
+        .map_or(f64::NEG_INFINITY, |&(s, t, _)| score_with(normals, s, t).0);
     let margin = log_post - rival;
     (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement))
 }
