@@ -4,7 +4,7 @@
 # process of its own, and the same drills in headless Chromium (tests/browser_perf.rs).
 #
 #   scripts/bench.sh            # everything (about an hour on 2 cores)
-#   scripts/bench.sh native     # benches/engine.rs and the memory peak only
+#   scripts/bench.sh native     # benches/engine.rs, the memory peak and benches/viewer.rs
 #   scripts/bench.sh browser    # tests/browser_perf.rs only
 #
 # Timings are wall-clock: run it on a quiet machine, and compare medians.
@@ -17,8 +17,12 @@ if [[ "$what" == all || "$what" == native ]]; then
     printf '\n== native benchmarks (cargo bench --no-default-features --bench engine)\n'
     cargo bench --no-default-features --bench engine
     printf '\n== peak memory of the heavy drill, in a process of its own\n'
+    # Built first, so that the peak GNU time reports is the benchmark's, not the compiler's.
+    cargo bench --no-default-features --bench engine --no-run
     RESCUEMAP_BENCH=memory /usr/bin/time -f 'whole process (GNU time): %M KB peak resident' \
         cargo bench --no-default-features --bench engine
+    printf '\n== the viewer ingesting the heavy drill (cargo bench --bench viewer)\n'
+    cargo bench --bench viewer
 fi
 
 if [[ "$what" == all || "$what" == browser ]]; then
