@@ -188,10 +188,12 @@ impl FromIterator<f32> for Ranges {
     }
 }
 
-/// Equal when the ranges are equal bit for bit (the encoding is a function of the bits).
+/// Equal when the ranges are equal bit for bit (so NaN equals the same NaN and 0 is not −0),
+/// whatever encoding a file used for them.
 impl PartialEq for Ranges {
     fn eq(&self, other: &Ranges) -> bool {
-        self.encoded() == other.encoded()
+        self.len == other.len
+            && (self.encoded() == other.encoded() || self.iter().map(f32::to_bits).eq(other.iter().map(f32::to_bits)))
     }
 }
 
@@ -333,6 +335,19 @@ mod tests {
             let second = first.as_ref().and_then(|_| Ranges::parse(&bad, &mut p));
             assert!(first.is_none() || second.is_none(), "{bad:?}");
         }
+    }
+
+    #[test]
+    fn equality_is_by_value_whatever_the_encoding() {
+        // 1 mm as an overlong varint (0x81 0x00) and 1.0 m in raw mode: the same values as
+        // the canonical encodings, so equal.
+        let overlong = Arc::new(vec![1, MILLIMETRES, 0x82, 0x00]);
+        let raw = Arc::new([vec![1, RAW], 1.0f32.to_le_bytes().to_vec()].concat());
+        let (mut p, mut q) = (0, 0);
+        assert_eq!(Ranges::parse(&overlong, &mut p).unwrap(), Ranges::new(&[0.001]));
+        assert_eq!(Ranges::parse(&raw, &mut q).unwrap(), Ranges::new(&[1.0]));
+        assert_ne!(Ranges::new(&[0.0]), Ranges::new(&[-0.0]));
+        assert_eq!(Ranges::new(&[f32::NAN]), Ranges::new(&[f32::NAN]));
     }
 
     #[test]

@@ -207,3 +207,29 @@ pub fn boundary_band(grid: &GridSpec, classes: &[CellClass], r: usize) -> Vec<bo
     let min = filter(&filter(&v, true, false), false, false);
     max.iter().zip(&min).map(|(a, b)| a != b).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_boundary_field_within_a_rectangle_is_the_full_fields_there() {
+        let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 0.5, width: 13, height: 7 };
+        let mut rng = crate::rng::Rng::new(4);
+        let h = (0..6).map(|_| (0..grid.len()).map(|_| rng.range(0.0, 3.0) as f32).collect()).collect();
+        let layers = LayerSet { grid, h };
+        let w = WeightSet { w_po: 1.3, w_pm: 0.7, w_co: 0.2, w_cm: 1.1, alpha: -0.1 };
+        let wi = IndoorWeightSet { w_po: 0.9, w_pm: 1.2, alpha: 0.05 };
+        let full = FusedMap::fuse(&layers, &w, &wi, None).boundary_field();
+        let mut part = vec![f32::NAN; grid.len()];
+        FusedMap::boundary_field_within(&layers, &w, &wi, [2, 1, 9, 30], &mut part);
+        for (i, (a, b)) in full.iter().zip(&part).enumerate() {
+            let (x, y) = (i % 13, i / 13);
+            if (2..9).contains(&x) && (1..7).contains(&y) {
+                assert_eq!(a.to_bits(), b.to_bits(), "cell {x}, {y}");
+            } else {
+                assert!(b.is_nan(), "cell {x}, {y} outside the rectangle was written");
+            }
+        }
+    }
+}

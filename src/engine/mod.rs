@@ -104,7 +104,13 @@ impl EngineConfig {
             "filter.d0_m" => f.d0_m = num()?,
             "filter.hits_per_scan" => f.hits_per_scan = num()? as usize,
             "filter.links_per_window" => f.links_per_window = num()? as usize,
-            "filter.prior_kappa" => f.prior_kappa = num()?,
+            "filter.prior_kappa" => {
+                let (lo, hi) = weights::PRIOR_KAPPA_RANGE;
+                f.prior_kappa = num()?;
+                if !(lo..=hi).contains(&f.prior_kappa) {
+                    return Err(format!("{key}: expected a number from {lo} to {hi}, got {value:?}"));
+                }
+            }
             "filter.point" => {
                 f.point = match value {
                     "density" => weights::Point::Density,
@@ -349,12 +355,19 @@ impl Engine {
     /// every node is labelled, the rest. Returns true when the window is complete. Call it
     /// with the same window until it returns true; the result is that of [`Engine::ingest`],
     /// bit for bit. A viewer uses it to keep its frames short while a 40 Hz drill comes in.
+    ///
+    /// # Panics
+    /// When `window` is not the next window, or another window is half-ingested: both are
+    /// mistakes of the caller that would silently mix two windows' logs.
     pub fn ingest_part(&mut self, drill: &Drill, window: &Window, scan_budget: usize) -> bool {
         let mut pending = match self.pending.take() {
             Some(p) => p,
-            None => self.begin_window(drill, window),
+            None => {
+                assert_eq!(window.k, self.records.len(), "Engine::ingest: windows must come in order");
+                self.begin_window(drill, window)
+            }
         };
-        debug_assert_eq!(pending.k, window.k, "ingest_part: a window was left half-ingested");
+        assert_eq!(pending.k, window.k, "Engine::ingest_part: window {} is half-ingested", pending.k);
         let rules = self.rules;
         let lrs = self.config.lrs;
         let mut scans = 0usize;
@@ -627,16 +640,15 @@ impl Engine {
             return out;
         }
         // The map's boundary field where the search can read it: around each scan, its
-        // farthest hit plus the largest shift the search tries (coarse steps to the cap, fine
-        // steps half a coarse step beyond, in both axes), plus the bilinear neighbours.
+        // farthest hit plus the farthest the search moves it, plus the bilinear neighbours.
         let field = self.field.get_or_insert_with(|| vec![0.0; grid.len()]);
-        let cap = params.max_shift_m.max(grid.cell_m * 0.5);
         for (_, pose, normals) in &scans {
             let far = normals.iter().map(|h| h.rel[0].hypot(h.rel[1])).fold(0.0, f64::max);
-            let reach = far + 1.5 * std::f64::consts::SQRT_2 * cap + 2.0 * grid.cell_m;
+            let reach = far + surface::search_reach_m(pose.sigma_m, grid.cell_m, &params) + 2.0 * grid.cell_m;
             let [u0, v0] = grid.cell_from_world([pose.xy[0] - reach, pose.xy[1] - reach]);
             let [u1, v1] = grid.cell_from_world([pose.xy[0] + reach, pose.xy[1] + reach]);
-            let clamp = |u: f64, n: usize| if u.is_finite() { u.clamp(0.0, n as f64) as usize } else { 0 };
+            // ±∞ clamp to the grid's edges; NaN (a pose without a position) to nothing.
+            let clamp = |u: f64, n: usize| if u.is_nan() { 0 } else { u.clamp(0.0, n as f64) as usize };
             let rect = [
                 clamp(u0.floor(), grid.width),
                 clamp(v0.floor(), grid.height),

@@ -124,6 +124,21 @@ pub fn pose_agreement(
     acc as f64 / len as f64
 }
 
+/// The search's σ of the pose error, its largest coarse shift per axis and its coarse step.
+fn search_steps(sigma_m: f64, cell_m: f64, params: &SurfaceParams) -> (f64, f64, f64) {
+    let sigma = sigma_m.max(cell_m * 0.25);
+    let max_shift = params.max_shift_m.min(2.0 * sigma).max(cell_m * 0.5);
+    (sigma, max_shift, params.coarse_step_m.min(max_shift))
+}
+
+/// How far from the pose [`place_scan`] may move a scan's origin, metres: coarse shifts up to
+/// the largest per axis, fine shifts up to half a coarse step beyond, in both axes. A caller
+/// that computes the field only near the scans adds the scan's reach and the bilinear cells.
+pub fn search_reach_m(sigma_m: f64, cell_m: f64, params: &SurfaceParams) -> f64 {
+    let (_, max_shift, coarse_step) = search_steps(sigma_m, cell_m, params);
+    std::f64::consts::SQRT_2 * (max_shift + 0.5 * coarse_step.abs())
+}
+
 /// Searches the best pose of a scan; returns (shift, turn, mean agreement) if the agreement
 /// passes the threshold.
 pub fn place_scan(
@@ -137,8 +152,7 @@ pub fn place_scan(
     if normals.len() < 8 {
         return None;
     }
-    let sigma = sigma_m.max(grid.cell_m * 0.25);
-    let max_shift = params.max_shift_m.min(2.0 * sigma).max(grid.cell_m * 0.5);
+    let (sigma, max_shift, coarse_step) = search_steps(sigma_m, grid.cell_m, params);
     let d0 = params.d0_m as f32;
     // The coarse pass scores every second normal (half the work); the fine pass and the
     // verdict use them all.
@@ -156,7 +170,6 @@ pub fn place_scan(
         let n = (max / step).floor() as i64;
         (-n..=n).map(|i| i as f64 * step).collect()
     };
-    let coarse_step = params.coarse_step_m.min(max_shift);
     let mut coarse = Vec::new();
     let mut centre = ([0.0, 0.0], 0.0, score_with(&sparse, [0.0, 0.0], 0.0));
     for &dx in &steps(max_shift, coarse_step) {

@@ -202,8 +202,14 @@ impl Estimate {
     }
 }
 
-/// A Gamma(κ, 1) variate (Marsaglia and Tsang; κ = 1 is the exponential).
+/// The range of κ the prior accepts: below it Gamma(κ) variates underflow to 0, above it the
+/// prior is a point and Marsaglia–Tsang's constants lose their meaning.
+pub const PRIOR_KAPPA_RANGE: (f64, f64) = (0.05, 1e6);
+
+/// A Gamma(κ, 1) variate (Marsaglia and Tsang; κ = 1 is the exponential), κ within
+/// [`PRIOR_KAPPA_RANGE`] (NaN counts as 1).
 fn gamma(rng: &mut Rng, kappa: f64) -> f64 {
+    let kappa = if kappa.is_nan() { 1.0 } else { kappa.clamp(PRIOR_KAPPA_RANGE.0, PRIOR_KAPPA_RANGE.1) };
     if kappa == 1.0 {
         return -libm::log(1.0 - rng.uniform());
     }
@@ -260,11 +266,15 @@ impl WeightFilter {
                 // Symmetric Dirichlet(κ) on the simplex: normalised Gamma(κ) variates (κ = 1,
                 // exponentials, is uniform).
                 for v in x.iter_mut().take(n_weights) {
-                    *v = gamma(&mut rng, params.prior_kappa.max(1e-3));
+                    *v = gamma(&mut rng, params.prior_kappa);
                 }
                 let s: f64 = x[..n_weights].iter().sum();
-                for v in x.iter_mut().take(n_weights) {
-                    *v *= weight_sum / s;
+                if s > 1e-12 && s.is_finite() {
+                    for v in x.iter_mut().take(n_weights) {
+                        *v *= weight_sum / s;
+                    }
+                } else {
+                    x[..n_weights].fill(1.0);
                 }
                 x[ALPHA] = rng.range(-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
             }
@@ -492,6 +502,27 @@ mod tests {
         assert_eq!(e.cells, vec![[1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 2.0, 0.0]]);
         let dup = LinkEvidence::new(true, vec![[1.0; 4], [1.0; 4]]);
         assert_eq!(dup.cells.len(), 1);
+    }
+
+    #[test]
+    fn any_prior_concentration_gives_particles_on_the_simplex() {
+        // Extreme κ (which `EngineConfig::set` refuses, but a struct literal can hold) are
+        // clamped: no hang, no NaN, every particle on Σw = 4.
+        for kappa in [0.0, 1e-9, 0.05, 1.0, 20.0, 1e6, 1e308, f64::INFINITY, f64::NAN, -3.0] {
+            let f = WeightFilter::new(FilterParams { prior_kappa: kappa, ..FilterParams::default() }, 4, 3);
+            for x in &f.particles {
+                let s: f64 = x[..4].iter().sum();
+                assert!(x.iter().all(|v| v.is_finite()) && (s - 4.0).abs() < 1e-9, "κ {kappa}: {x:?}");
+            }
+            assert!(f.last().map.iter().all(|v| v.is_finite()), "κ {kappa}");
+        }
+        // Gamma(κ) has mean κ: a large sample at κ = 20 and κ = 0.5 (the boosted branch).
+        let mut rng = Rng::new(9);
+        for kappa in [20.0, 0.5] {
+            let n = 20_000;
+            let mean = (0..n).map(|_| gamma(&mut rng, kappa)).sum::<f64>() / n as f64;
+            assert!((mean - kappa).abs() < 0.05 * kappa, "κ {kappa}: mean {mean}");
+        }
     }
 
     #[test]

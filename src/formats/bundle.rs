@@ -251,10 +251,12 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
         ));
     }
     let (shell, used): (Shell<'static>, usize) = decode_postcard(name, &inflated, 0, "drill data")?;
-    // The scans' ranges stay in the inflated buffer, which they share.
+    // The scans' ranges stay in the inflated buffer, which they share (without the part the
+    // drill's other fields were decoded from).
+    inflated.drain(..used.min(inflated.len()));
     inflated.shrink_to_fit();
     let inflated = std::sync::Arc::new(inflated);
-    let mut pos = used;
+    let mut pos = 0;
     let mut scans = Vec::with_capacity(shell.scans.len().min(inflated.len()));
     for (i, s) in shell.scans.into_iter().enumerate() {
         let ranges_m = Ranges::parse(&inflated, &mut pos).ok_or_else(|| {
@@ -262,7 +264,7 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
                 name,
                 At::Item(format!("scan {i}")),
                 ErrorKind::Corrupt,
-                format!("the ranges of scan {i} are damaged (inflated byte {pos})"),
+                format!("the ranges of scan {i} are damaged (inflated byte {})", used + pos),
             )
         })?;
         scans.push(crate::drill::Scan {
