@@ -41,18 +41,44 @@ pub enum CellClass {
     Movable = 1,
 }
 
-/// Eq. 3 over the grid.
-pub fn m_obs(layers: &LayerSet, w: &WeightSet) -> Vec<f32> {
-    let (po, pm, co, cm) = (layers.get(Layer::Po), layers.get(Layer::Pm), layers.get(Layer::Co), layers.get(Layer::Cm));
-    let (a, b, c, d) = (w.w_po as f32, w.w_pm as f32, w.w_co as f32, w.w_cm as f32);
-    (0..po.len()).map(|i| a * po[i] - b * pm[i] + c * co[i] - d * cm[i]).collect()
+/// Eq. 3, Eq. 4 and the indoor flag at one cell: the one definition behind the grid-wide
+/// fields of [`FusedMap::fuse`] and the windowed field of [`FusedMap::boundary_field_within`],
+/// so that both give the same bits.
+struct CellTerms<'a> {
+    layers: [&'a [f32]; 6],
+    w: [f32; 4],
+    wi: [f32; 2],
 }
 
-/// Eq. 4 over the grid.
-pub fn m_obs_indoor(layers: &LayerSet, w: &IndoorWeightSet) -> Vec<f32> {
-    let (po, pm) = (layers.get(Layer::InPo), layers.get(Layer::InPm));
-    let (a, b) = (w.w_po as f32, w.w_pm as f32);
-    po.iter().zip(pm).map(|(&o, &m)| a * o - b * m).collect()
+impl<'a> CellTerms<'a> {
+    fn new(layers: &'a LayerSet, w: &WeightSet, wi: &IndoorWeightSet) -> CellTerms<'a> {
+        CellTerms {
+            layers: Layer::ALL.map(|l| layers.get(l)),
+            w: [w.w_po as f32, w.w_pm as f32, w.w_co as f32, w.w_cm as f32],
+            wi: [wi.w_po as f32, wi.w_pm as f32],
+        }
+    }
+
+    fn h(&self, l: Layer, i: usize) -> f32 {
+        self.layers[l.index()][i]
+    }
+
+    /// M_obs (Eq. 3).
+    fn m(&self, i: usize) -> f32 {
+        let [a, b, c, d] = self.w;
+        a * self.h(Layer::Po, i) - b * self.h(Layer::Pm, i) + c * self.h(Layer::Co, i) - d * self.h(Layer::Cm, i)
+    }
+
+    /// M̃_obs (Eq. 4).
+    fn m_indoor(&self, i: usize) -> f32 {
+        let [a, b] = self.wi;
+        a * self.h(Layer::InPo, i) - b * self.h(Layer::InPm, i)
+    }
+
+    /// The indoor position+LRS evidence outweighs the outdoor one.
+    fn indoor(&self, i: usize) -> bool {
+        self.h(Layer::InPo, i) + self.h(Layer::InPm, i) > self.h(Layer::Po, i) + self.h(Layer::Pm, i)
+    }
 }
 
 /// The fused map of one moment: both M fields, the merged classification before and after
@@ -78,13 +104,13 @@ impl FusedMap {
         indoor_weights: &IndoorWeightSet,
         surface: Option<(&[u32], &[u32])>,
     ) -> FusedMap {
-        let m_outdoor = m_obs(layers, weights);
-        let m_indoor = m_obs_indoor(layers, indoor_weights);
-        let (po, pm, ipo, ipm) =
-            (layers.get(Layer::Po), layers.get(Layer::Pm), layers.get(Layer::InPo), layers.get(Layer::InPm));
-        let indoor: Vec<bool> = (0..po.len()).map(|i| ipo[i] + ipm[i] > po[i] + pm[i]).collect();
+        let terms = CellTerms::new(layers, weights, indoor_weights);
+        let n = layers.grid.len();
+        let m_outdoor: Vec<f32> = (0..n).map(|i| terms.m(i)).collect();
+        let m_indoor: Vec<f32> = (0..n).map(|i| terms.m_indoor(i)).collect();
+        let indoor: Vec<bool> = (0..n).map(|i| terms.indoor(i)).collect();
         let (a_out, a_in) = (weights.alpha as f32, indoor_weights.alpha as f32);
-        let before: Vec<CellClass> = (0..po.len())
+        let before: Vec<CellClass> = (0..n)
             .map(|i| {
                 let obstacle = if indoor[i] { m_indoor[i] >= a_in } else { m_outdoor[i] >= a_out };
                 if obstacle { CellClass::Obstacle } else { CellClass::Movable }
@@ -125,22 +151,16 @@ impl FusedMap {
         [x0, y0, x1, y1]: [usize; 4],
         field: &mut [f32],
     ) {
-        let (po, pm, co, cm) =
-            (layers.get(Layer::Po), layers.get(Layer::Pm), layers.get(Layer::Co), layers.get(Layer::Cm));
-        let (ipo, ipm) = (layers.get(Layer::InPo), layers.get(Layer::InPm));
-        let (a, b, c, d) = (w.w_po as f32, w.w_pm as f32, w.w_co as f32, w.w_cm as f32);
-        let (ia, ib) = (wi.w_po as f32, wi.w_pm as f32);
+        let terms = CellTerms::new(layers, w, wi);
         let (alpha, alpha_in) = (w.alpha as f32, wi.alpha as f32);
         let width = layers.grid.width;
         for y in y0..y1.min(layers.grid.height) {
-            for i in y * width + x0..y * width + x1.min(width) {
-                // The expressions of m_obs, m_obs_indoor, the indoor flag and boundary_field.
-                let indoor = ipo[i] + ipm[i] > po[i] + pm[i];
-                field[i] = if indoor {
-                    (ia * ipo[i] - ib * ipm[i]) - alpha_in
-                } else {
-                    (a * po[i] - b * pm[i] + c * co[i] - d * cm[i]) - alpha
-                };
+            let row = y * width;
+            let end = row + x1.min(width);
+            let start = (row + x0).min(end);
+            for (i, v) in field[start..end].iter_mut().enumerate().map(|(j, v)| (start + j, v)) {
+                // As boundary_field of the map fuse makes.
+                *v = if terms.indoor(i) { terms.m_indoor(i) - alpha_in } else { terms.m(i) - alpha };
             }
         }
     }

@@ -233,6 +233,19 @@ fn gamma(rng: &mut Rng, kappa: f64) -> f64 {
     }
 }
 
+/// Scales non-negative weights to sum to `sum` (Σw = 4 outdoors, 2 indoors); weights that sum
+/// to nothing or overflow become the empirical guess, 1 each.
+fn onto_simplex(w: &mut [f64], sum: f64) {
+    let s: f64 = w.iter().sum();
+    if s > 1e-12 && s.is_finite() {
+        for v in w.iter_mut() {
+            *v *= sum / s;
+        }
+    } else {
+        w.fill(1.0);
+    }
+}
+
 /// ln σ(x), accurate for very negative x (where σ(x) underflows but ln σ(x) ≈ x).
 fn log_sigmoid(x: f64) -> f64 {
     if x < -30.0 { x } else { -libm::log1p(libm::exp(-x)) }
@@ -268,14 +281,7 @@ impl WeightFilter {
                 for v in x.iter_mut().take(n_weights) {
                     *v = gamma(&mut rng, params.prior_kappa);
                 }
-                let s: f64 = x[..n_weights].iter().sum();
-                if s > 1e-12 && s.is_finite() {
-                    for v in x.iter_mut().take(n_weights) {
-                        *v *= weight_sum / s;
-                    }
-                } else {
-                    x[..n_weights].fill(1.0);
-                }
+                onto_simplex(&mut x[..n_weights], weight_sum);
                 x[ALPHA] = rng.range(-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
             }
             particles.push(x);
@@ -389,14 +395,7 @@ impl WeightFilter {
             for v in x.iter_mut().take(nw) {
                 *v = (*v + self.rng.gaussian(0.0, p.step_w)).abs();
             }
-            let s: f64 = x[..nw].iter().sum();
-            if s > 1e-12 {
-                for v in x.iter_mut().take(nw) {
-                    *v *= sum / s;
-                }
-            } else {
-                x[..nw].fill(1.0);
-            }
+            onto_simplex(&mut x[..nw], sum);
             x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, p.step_alpha)).clamp(-p.alpha_limit, p.alpha_max);
         }
         for i in 0..self.particles.len() {
