@@ -14,6 +14,7 @@ pub mod export;
 pub mod formats;
 pub mod rng;
 pub mod sim;
+pub mod varint;
 
 #[cfg(feature = "app")]
 pub mod app;

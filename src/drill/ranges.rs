@@ -11,6 +11,7 @@
 //!
 //! Ranges decoded from a bundle share the bundle's inflated buffer instead of copying out of it.
 
+use crate::varint;
 use serde::de::{SeqAccess, Visitor};
 use serde::ser::SerializeSeq;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -29,27 +30,6 @@ pub struct Ranges {
 const MILLIMETRES: u8 = 0;
 const RAW: u8 = 1;
 
-pub(crate) fn put_varint(mut v: u64, out: &mut Vec<u8>) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
-pub(crate) fn get_varint(data: &[u8], pos: &mut usize) -> Option<u64> {
-    let mut v = 0u64;
-    for shift in (0..64).step_by(7) {
-        let b = *data.get(*pos)?;
-        *pos += 1;
-        v |= ((b & 0x7f) as u64) << shift;
-        if b < 0x80 {
-            return Some(v);
-        }
-    }
-    None
-}
-
 /// The whole number of millimetres a range is, if it is exactly one (and reads back as itself).
 fn as_mm(r: f32) -> Option<i64> {
     let mm = (r as f64 * 1000.0).round();
@@ -62,7 +42,7 @@ fn unzigzag(z: u64) -> i64 {
 
 /// Appends the encoding of `values` to `out`.
 pub(crate) fn encode(values: &[f32], out: &mut Vec<u8>) {
-    put_varint(values.len() as u64, out);
+    varint::put(values.len() as u64, out);
     let mm: Option<Vec<i64>> = values.iter().map(|&r| as_mm(r)).collect();
     match mm {
         Some(mm) => {
@@ -70,7 +50,7 @@ pub(crate) fn encode(values: &[f32], out: &mut Vec<u8>) {
             let mut prev = 0i64;
             for v in mm {
                 let d = v - prev;
-                put_varint(((d << 1) ^ (d >> 63)) as u64, out);
+                varint::put(((d << 1) ^ (d >> 63)) as u64, out);
                 prev = v;
             }
         }
@@ -98,7 +78,7 @@ impl Ranges {
     /// are not such an encoding.
     pub(crate) fn parse(data: &Arc<Vec<u8>>, pos: &mut usize) -> Option<Ranges> {
         let start = *pos;
-        let n = get_varint(data, pos)?;
+        let n = varint::get(data, pos)?;
         // Every range takes at least one byte: refuse counts the data cannot hold.
         if n > data.len().saturating_sub(*pos) as u64 {
             return None;
@@ -109,7 +89,7 @@ impl Ranges {
                 *pos += 1;
                 let mut prev = 0i64;
                 for _ in 0..n {
-                    prev = prev.checked_add(unzigzag(get_varint(data, pos)?))?;
+                    prev = prev.checked_add(unzigzag(varint::get(data, pos)?))?;
                 }
             }
             RAW => {
@@ -138,7 +118,7 @@ impl Ranges {
         let bytes = &self.data[self.start..self.end];
         let mut pos = 0;
         // The count was checked when the ranges were made.
-        let _ = get_varint(bytes, &mut pos);
+        let _ = varint::get(bytes, &mut pos);
         let raw = bytes.get(pos) == Some(&RAW);
         RangesIter { bytes: bytes.get(pos + 1..).unwrap_or(&[]), raw, mm: 0, left: self.len }
     }
@@ -234,7 +214,7 @@ impl Iterator for RangesIter<'_> {
             }
             _ => {
                 let mut pos = 0;
-                let z = get_varint(self.bytes, &mut pos)?;
+                let z = varint::get(self.bytes, &mut pos)?;
                 self.bytes = &self.bytes[pos..];
                 z
             }

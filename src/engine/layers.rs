@@ -10,6 +10,7 @@
 use super::grid::GridSpec;
 use super::kernel::{Kernel, LANES, convolve_add, horizontal_span};
 use super::raster::pow2_reciprocal;
+use crate::varint;
 use serde::{Deserialize, Serialize};
 
 /// Fixed-point units of one label.
@@ -186,7 +187,7 @@ impl WindowDelta {
     /// The (cell, amount) entries of channel `c`, by cell.
     pub fn channel(&self, c: usize) -> DeltaEntries<'_> {
         let bytes = &self.bytes[self.offsets[c] as usize..self.offsets[c + 1] as usize];
-        DeltaEntries { bytes, cell: 0, left: self.counts[c] }
+        DeltaEntries { bytes, pos: 0, cell: 0, left: self.counts[c] }
     }
 
     /// Entries over all channels.
@@ -203,36 +204,16 @@ impl WindowDelta {
     }
 }
 
-fn push_varint(out: &mut Vec<u8>, mut v: u64) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
 /// The entries of one channel of a [`WindowDelta`].
 #[derive(Clone, Debug)]
 pub struct DeltaEntries<'a> {
     bytes: &'a [u8],
+    pos: usize,
     cell: u64,
     left: u32,
 }
 
 impl DeltaEntries<'_> {
-    fn varint(&mut self) -> u64 {
-        let mut v = 0u64;
-        for shift in (0..64).step_by(7) {
-            let Some((&b, rest)) = self.bytes.split_first() else { break };
-            self.bytes = rest;
-            v |= ((b & 0x7f) as u64) << shift;
-            if b < 0x80 {
-                break;
-            }
-        }
-        v
-    }
-
     pub fn is_empty(&self) -> bool {
         self.left == 0
     }
@@ -247,9 +228,10 @@ impl Iterator for DeltaEntries<'_> {
             return None;
         }
         self.left -= 1;
-        let head = self.varint();
+        // The bytes were written by DeltaBuilder::finish, whole.
+        let head = varint::get(self.bytes, &mut self.pos).unwrap_or(0);
         self.cell += head >> 1;
-        let amount = if head & 1 == 1 { self.varint() as u32 } else { UNIT };
+        let amount = if head & 1 == 1 { varint::get(self.bytes, &mut self.pos).unwrap_or(0) as u32 } else { UNIT };
         Some((self.cell as u32, amount))
     }
 
@@ -290,9 +272,9 @@ impl DeltaBuilder {
                 }
                 let gap = cell as u64 - prev;
                 prev = cell as u64;
-                push_varint(&mut d.bytes, (gap << 1) | (amount != UNIT) as u64);
+                varint::put((gap << 1) | (amount != UNIT) as u64, &mut d.bytes);
                 if amount != UNIT {
-                    push_varint(&mut d.bytes, amount as u64);
+                    varint::put(amount as u64, &mut d.bytes);
                 }
                 d.counts[c] += 1;
             }
