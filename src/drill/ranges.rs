@@ -127,12 +127,6 @@ impl Ranges {
         self.iter().collect()
     }
 
-    /// Decodes into `out` (cleared first), for callers that index beams and reuse one buffer.
-    pub fn decode_into(&self, out: &mut Vec<f32>) {
-        out.clear();
-        out.extend(self.iter());
-    }
-
     /// The encoding, as the bundle stores it.
     pub fn encoded(&self) -> &[u8] {
         &self.data[self.start..self.end]
@@ -153,12 +147,6 @@ impl Default for Ranges {
 impl From<Vec<f32>> for Ranges {
     fn from(values: Vec<f32>) -> Ranges {
         Ranges::new(&values)
-    }
-}
-
-impl From<&[f32]> for Ranges {
-    fn from(values: &[f32]) -> Ranges {
-        Ranges::new(values)
     }
 }
 
@@ -281,9 +269,7 @@ mod tests {
             let r = Ranges::new(&values);
             assert_eq!(r.len(), values.len());
             assert_eq!(bits(r.iter()), bits(values.iter().copied()));
-            let mut buf = vec![9.0];
-            r.decode_into(&mut buf);
-            assert_eq!(bits(buf), bits(values.iter().copied()));
+            assert_eq!(bits(r.to_vec()), bits(values.iter().copied()));
         }
         // A wall seen by 1081 beams in whole millimetres takes a byte a beam (and the count
         // and mode: four bytes).

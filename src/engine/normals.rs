@@ -168,20 +168,9 @@ pub fn agreements(m: &[f32], g: &[[f32; 2]], n: &[[f32; 2]], d0_m: f32, out: &mu
 /// Elements the batched functions treat together.
 const CHUNK: usize = 8;
 
-/// [`expf`] of every element, in chunks the compiler can vectorise: the same operations with
+/// [`expf`] of `CHUNK` elements, in a form the compiler can vectorise: the same operations with
 /// the branches of the argument reduction turned into selects, and libm itself for the rare
 /// elements outside the fast range. Bit for bit `libm::expf` of each element.
-pub fn expf_slice(xs: &mut [f32]) {
-    let mut chunks = xs.chunks_exact_mut(CHUNK);
-    for chunk in &mut chunks {
-        expf_chunk(chunk);
-    }
-    for x in chunks.into_remainder() {
-        *x = expf(*x);
-    }
-}
-
-/// [`expf`] of `CHUNK` elements, branch-free.
 #[inline]
 fn expf_chunk(chunk: &mut [f32]) {
     let ln2_hi = f32::from_bits(0x3f31_7200);
