@@ -88,28 +88,12 @@ fn ms(s: f64) -> String {
     format!("{:.2}", s * 1e3)
 }
 
-/// Ingest one window at a time; the seconds of each.
-fn per_window(drill: &Drill, method: Method) -> (Engine, Vec<f64>) {
-    let config = config(drill, method);
-    let windows = build_windows(drill, &config.window).unwrap_or_else(|e| panic!("{e}"));
-    let mut engine = Engine::new(config);
-    let times = windows
-        .windows
-        .iter()
-        .map(|w| {
-            let t = Instant::now();
-            engine.ingest(drill, w);
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    (engine, times)
-}
-
 /// Scans a viewer step labels at most (`app::session::SCANS_PER_STEP`).
 const SCANS_PER_STEP: usize = 40;
 
-/// Ingest in the viewer's steps (`Engine::ingest_part`); the seconds of each step.
-fn per_step(drill: &Drill, method: Method) -> Vec<f64> {
+/// Ingest in steps of at most `step_scans` scans (`Engine::ingest_part`; `usize::MAX` takes
+/// one window a step); the seconds of each step.
+fn in_steps(drill: &Drill, method: Method, step_scans: usize) -> (Engine, Vec<f64>) {
     let config = config(drill, method);
     let windows = build_windows(drill, &config.window).unwrap_or_else(|e| panic!("{e}"));
     let mut engine = Engine::new(config);
@@ -117,14 +101,19 @@ fn per_step(drill: &Drill, method: Method) -> Vec<f64> {
     for w in &windows.windows {
         loop {
             let t = Instant::now();
-            let done = engine.ingest_part(drill, w, SCANS_PER_STEP);
+            let done = engine.ingest_part(drill, w, step_scans);
             times.push(t.elapsed().as_secs_f64());
             if done {
                 break;
             }
         }
     }
-    times
+    (engine, times)
+}
+
+/// Ingest one window at a time; the seconds of each.
+fn per_window(drill: &Drill, method: Method) -> (Engine, Vec<f64>) {
+    in_steps(drill, method, usize::MAX)
 }
 
 /// Seconds of `count` snapshots at seeded random windows.
@@ -224,7 +213,7 @@ fn heavy(c: &mut Criterion) {
     if let Some(engine) = adaptive {
         random_access("heavy", &engine);
     }
-    let steps = per_step(&drill, Method::Adaptive);
+    let (_, steps) = in_steps(&drill, Method::Adaptive, SCANS_PER_STEP);
     println!(
         "heavy, adaptive in the viewer's steps of {SCANS_PER_STEP} scans: {} steps, p50 {} ms, p95 {} ms, max {} ms\n",
         steps.len(),
