@@ -226,16 +226,25 @@ pub struct Engine {
     indoor: WeightFilter,
     previous: Vec<Option<PositionLog>>,
     rng: Rng,
-    /// The layers and scales the filter and anti-aliasing score against, refreshed every
-    /// `prior_every` windows: the layers are brought up to date with the deltas since the last
-    /// refresh (the first `prior_windows` of `deltas` are in them), at a cost proportional to
-    /// those labels rather than to the grid.
-    prior: Option<(LayerCache, [f64; 4], [f64; 2])>,
-    prior_windows: usize,
+    /// The map the filter and anti-aliasing score against, refreshed every `prior_every`
+    /// windows.
+    prior: Option<Prior>,
     /// The boundary field placement reads, filled around each window's scans only.
     field: Option<Vec<f32>>,
     /// A window whose ingest has begun and not finished ([`Engine::ingest_part`]).
     pending: Option<PendingWindow>,
+}
+
+/// The layers and scales the weight filter and anti-aliasing score a window against. The
+/// layers are brought up to date with the deltas since the last refresh, at a cost
+/// proportional to those labels rather than to the grid.
+#[derive(Clone, Debug)]
+struct Prior {
+    layers: LayerCache,
+    /// The first `windows` of the engine's deltas are in `layers`.
+    windows: usize,
+    scales: [f64; 4],
+    indoor_scales: [f64; 2],
 }
 
 /// What the first part of a window's ingest decided, kept until its labels are done.
@@ -270,7 +279,6 @@ impl Engine {
             previous: Vec::new(),
             rng,
             prior: None,
-            prior_windows: 0,
             field: None,
             pending: None,
             config,
@@ -308,7 +316,7 @@ impl Engine {
             + self.checkpoints.iter().map(Impulses::heap_bytes).sum::<usize>()
             + self.deltas.iter().map(WindowDelta::heap_bytes).sum::<usize>()
             + self.labeler.grid.len() * 12
-            + self.prior.as_ref().map_or(0, |p| p.0.heap_bytes())
+            + self.prior.as_ref().map_or(0, |p| p.layers.heap_bytes())
             + self.field.as_ref().map_or(0, |f| f.len() * 4)
     }
 
@@ -412,26 +420,22 @@ impl Engine {
         // (it is still built only from earlier logs). The schedule depends on k alone, so an
         // engine that stops at k has the same prior as one that goes on.
         if needs_map && (self.prior.is_none() || k.is_multiple_of(self.config.prior_every.max(1))) {
-            let (s, si) = self.scales(&self.head);
-            let mut cache = match self.prior.take() {
-                Some((cache, _, _)) => cache,
-                None => {
-                    self.prior_windows = 0;
-                    LayerCache::new(self.config.grid)
-                }
+            let (scales, indoor_scales) = self.scales(&self.head);
+            let (mut layers, windows) = match self.prior.take() {
+                Some(p) => (p.layers, p.windows),
+                None => (LayerCache::new(self.config.grid), 0),
             };
             // Every delta with the labels as they are now: what the last one leaves is the full
             // convolution of `head`, bit for bit (LayerCache::apply).
-            for delta in &self.deltas[self.prior_windows..] {
-                cache.apply(&self.head, delta, &self.kernels);
+            for delta in &self.deltas[windows..] {
+                layers.apply(&self.head, delta, &self.kernels);
             }
-            self.prior_windows = self.deltas.len();
-            self.prior = Some((cache, s, si));
+            self.prior = Some(Prior { layers, windows: self.deltas.len(), scales, indoor_scales });
         }
         let prior_state = if needs_map { self.prior.take() } else { None };
-        let prior = prior_state.as_ref().map(|p| p.0.layers());
+        let prior = prior_state.as_ref().map(|p| p.layers.layers());
         let (prior_scales, prior_indoor_scales) = match &prior_state {
-            Some((_, s, si)) => (*s, *si),
+            Some(p) => (p.scales, p.indoor_scales),
             None => self.scales(&self.head),
         };
 
