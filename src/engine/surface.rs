@@ -74,19 +74,26 @@ pub struct Placement {
     pub score: f64,
 }
 
-/// Buffers of [`pose_agreement`], reused across the poses of a search.
+/// Buffers of [`agreement_sum`], reused across the poses of a search.
 #[derive(Clone, Debug, Default)]
 pub struct PoseScratch {
     m: Vec<f32>,
     g: Vec<[f32; 2]>,
     n: Vec<[f32; 2]>,
     agreement: Vec<f32>,
+    /// Hits scored so far (posed and looked up, inside the grid or not).
+    scored: usize,
 }
 
-/// The mean agreement of the scan's normals posed at (xy + shift, turned) with `field`
-/// (M − α over the grid).
+/// Hits scored between two looks at `give_up`.
+const HITS_PER_LOOK: usize = 8;
+
+/// The sum of the agreements of the scan's normals posed at (xy + shift, turned) with `field`
+/// (M − α over the grid), in hit order (hits outside the grid add nothing). After every [`HITS_PER_LOOK`] hits `give_up(sum so far, hits left)` may end the
+/// sum early: then None. The agreements are evaluated in batches of that size, the same values
+/// as one `agreement` call per hit.
 #[allow(clippy::too_many_arguments)]
-pub fn pose_agreement(
+fn agreement_sum(
     grid: &GridSpec,
     field: &[f32],
     normals: &[HitNormal],
@@ -95,33 +102,36 @@ pub fn pose_agreement(
     turn: f64,
     d0_m: f32,
     scratch: &mut PoseScratch,
-) -> f64 {
-    if normals.is_empty() {
-        return 0.0;
-    }
+    mut give_up: impl FnMut(f32, usize) -> bool,
+) -> Option<f32> {
     let (c, s) = (libm::cos(turn), libm::sin(turn));
-    // The field at every posed hit inside the grid, then their agreements in one batch (the
-    // same values as one `agreement` call per hit, summed in hit order).
-    let len = normals.len();
-    let PoseScratch { m, g, n, agreement } = scratch;
-    m.clear();
-    g.clear();
-    n.clear();
-    for h in normals {
-        let r = [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]];
-        let p = [xy[0] + shift[0] + r[0], xy[1] + shift[1] + r[1]];
-        if let Some((mh, gh)) = sample_field(grid, field, p) {
-            m.push(mh);
-            g.push(gh);
-            n.push([(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32]);
+    let PoseScratch { m, g, n, agreement, scored } = scratch;
+    let mut acc = 0.0f32;
+    let mut left = normals.len();
+    for chunk in normals.chunks(HITS_PER_LOOK) {
+        m.clear();
+        g.clear();
+        n.clear();
+        for h in chunk {
+            let r = [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]];
+            let p = [xy[0] + shift[0] + r[0], xy[1] + shift[1] + r[1]];
+            if let Some((mh, gh)) = sample_field(grid, field, p) {
+                m.push(mh);
+                g.push(gh);
+                n.push([(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32]);
+            }
+        }
+        agreements(m, g, n, d0_m, agreement);
+        for &a in agreement.iter() {
+            acc += a;
+        }
+        left -= chunk.len();
+        *scored += chunk.len();
+        if left > 0 && give_up(acc, left) {
+            return None;
         }
     }
-    agreements(m, g, n, d0_m, agreement);
-    let mut acc = 0.0f32;
-    for &a in agreement.iter() {
-        acc += a;
-    }
-    acc as f64 / len as f64
+    Some(acc)
 }
 
 /// The search's σ of the pose error, its largest coarse shift per axis and its coarse step.
@@ -149,50 +159,87 @@ pub fn place_scan(
     sigma_m: f64,
     params: &SurfaceParams,
 ) -> Option<([f64; 2], f64, f64)> {
+    search(grid, field, normals, xy, sigma_m, params, true).0
+}
+
+/// [`place_scan`], giving up on hopeless poses early only when `prunes`; also returns the number
+/// of hits scored.
+fn search(
+    grid: &GridSpec,
+    field: &[f32],
+    normals: &[HitNormal],
+    xy: [f64; 2],
+    sigma_m: f64,
+    params: &SurfaceParams,
+    prunes: bool,
+) -> (Option<([f64; 2], f64, f64)>, usize) {
     if normals.len() < 8 {
-        return None;
+        return (None, 0);
     }
     let (sigma, max_shift, coarse_step) = search_steps(sigma_m, grid.cell_m, params);
     let d0 = params.d0_m as f32;
     // The coarse pass scores every second normal (half the work); the fine pass and the
     // verdict use them all.
     let sparse: Vec<HitNormal> = normals.iter().step_by(2).copied().collect();
-    // Log posterior of a pose: the agreement likelihood plus the log error densities.
     let mut scratch = PoseScratch::default();
-    let mut score_with = |hits: &[HitNormal], shift: [f64; 2], turn: f64| {
+    // Log posterior of a pose, β·n·(a − 1) plus the log error densities, and its mean agreement
+    // a; or, when the pose cannot reach `floor`, Err(an upper bound of its log posterior). Every
+    // hit's agreement is at most 1, so the hits not yet scored can add at most one each: once
+    // that bound falls below the floor, the rest is not computed. The slack covers the f32
+    // rounding of the sum (well under 10⁻³ for a scan's hits), so the bound is never below the
+    // exact score and a pose given up on could not have reached the floor. Without a positive
+    // β the bound does not hold, and nothing is given up.
+    let prunes = prunes && params.beta > 0.0;
+    let mut score_with = |hits: &[HitNormal], shift: [f64; 2], turn: f64, floor: f64| -> Result<(f64, f64), f64> {
         let n = hits.len() as f64;
-        let a = pose_agreement(grid, field, hits, xy, shift, turn, d0, &mut scratch);
         let log_prior = -(shift[0] * shift[0] + shift[1] * shift[1]) / (2.0 * sigma * sigma)
             - (turn * turn) / (2.0 * params.heading_sigma_rad * params.heading_sigma_rad);
-        (params.beta * n * (a - 1.0) + log_prior, a)
+        let score = |a: f64| params.beta * n * (a - 1.0) + log_prior;
+        let mut bound = f64::NAN;
+        let acc = agreement_sum(grid, field, hits, xy, shift, turn, d0, &mut scratch, |acc, left| {
+            let most = acc as f64 + left as f64 * (1.0 + 1e-4) + 1e-3;
+            bound = score(most / n);
+            prunes && bound < floor
+        });
+        match acc {
+            Some(acc) => {
+                let a = acc as f64 / n;
+                Ok((score(a), a))
+            }
+            None => Err(bound),
+        }
     };
+    let exact = |s: Result<(f64, f64), f64>| s.unwrap_or((f64::NAN, f64::NAN));
     let steps = |max: f64, step: f64| -> Vec<f64> {
         let n = (max / step).floor() as i64;
         (-n..=n).map(|i| i as f64 * step).collect()
     };
-    let mut coarse = Vec::new();
-    let mut centre = ([0.0, 0.0], 0.0, score_with(&sparse, [0.0, 0.0], 0.0));
+    // Each coarse pose with its log posterior, or the bound below the best so far that ended it.
+    let mut coarse: Vec<([f64; 2], f64, Result<f64, f64>)> = Vec::new();
+    let mut centre = ([0.0, 0.0], 0.0, exact(score_with(&sparse, [0.0, 0.0], 0.0, f64::NEG_INFINITY)));
     for &dx in &steps(max_shift, coarse_step) {
         for &dy in &steps(max_shift, coarse_step) {
             for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
-                let s = score_with(&sparse, [dx, dy], dt);
-                // Rivals are judged at full resolution below, so keep the coarse scores scaled.
-                coarse.push(([dx, dy], dt, s.0));
-                if s.0 > centre.2.0 {
+                let s = score_with(&sparse, [dx, dy], dt, centre.2.0);
+                coarse.push(([dx, dy], dt, s.map(|s| s.0)));
+                if let Ok(s) = s
+                    && s.0 > centre.2.0
+                {
                     centre = ([dx, dy], dt, s);
                 }
             }
         }
     }
     let (fine, fine_turn) = (coarse_step / 4.0, params.coarse_turn_rad / 3.0);
-    let mut best = (centre.0, centre.1, score_with(normals, centre.0, centre.1));
+    let mut best = (centre.0, centre.1, exact(score_with(normals, centre.0, centre.1, f64::NEG_INFINITY)));
     for i in -2..=2 {
         for j in -2..=2 {
             for t in -1..=1 {
                 let shift = [centre.0[0] + i as f64 * fine, centre.0[1] + j as f64 * fine];
                 let turn = centre.1 + t as f64 * fine_turn;
-                let s = score_with(normals, shift, turn);
-                if s.0 > best.2.0 {
+                if let Ok(s) = score_with(normals, shift, turn, best.2.0)
+                    && s.0 > best.2.0
+                {
                     best = (shift, turn, s);
                 }
             }
@@ -201,14 +248,25 @@ pub fn place_scan(
     let (shift, turn, (log_post, agreement)) = best;
     // A pose is only trusted when it is clearly better than every pose well away from it: a
     // straight wall, or two similar walls, fit many poses equally and say nothing about which.
-    // The strongest coarse pose well away from the best, re-scored with every normal.
+    // The strongest coarse pose well away from the best, re-scored with every normal. Poses
+    // whose coarse pass was given up on are scored now if their bound could beat the strongest
+    // scored one; the others are below it.
+    let far = |s: &[f64; 2]| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m;
+    let strongest =
+        coarse.iter().filter_map(|(s, _, v)| if far(s) { v.ok() } else { None }).fold(f64::NEG_INFINITY, f64::max);
     let rival = coarse
         .iter()
-        .filter(|(s, _, _)| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m)
+        .filter(|(s, _, _)| far(s))
+        .filter_map(|&(s, t, v)| match v {
+            Ok(v) => Some((s, t, v)),
+            Err(bound) if bound >= strongest => score_with(&sparse, s, t, f64::NEG_INFINITY).ok().map(|v| (s, t, v.0)),
+            Err(_) => None,
+        })
         .max_by(|a, b| a.2.total_cmp(&b.2))
-        .map_or(f64::NEG_INFINITY, |&(s, t, _)| score_with(normals, s, t).0);
+        .map_or(f64::NEG_INFINITY, |(s, t, _)| exact(score_with(normals, s, t, f64::NEG_INFINITY)).0);
     let margin = log_post - rival;
-    (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement))
+    let placed = (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement));
+    (placed, scratch.scored)
 }
 
 /// Votes of one placed scan: "hit" where each beam ends, "free" up to one cell before it
@@ -270,4 +328,78 @@ pub fn vote_scan(
         }
     }
     labeler.end_log(delta);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// M − α of an L-shaped building on a 60 m × 60 m grid of 1 m cells: a smooth step of the
+    /// signed distance to its outline, positive inside.
+    fn l_building() -> (GridSpec, Vec<f32>) {
+        let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 60, height: 60 };
+        let rect_distance = |p: [f64; 2], lo: [f64; 2], hi: [f64; 2]| {
+            let d = [(lo[0] - p[0]).max(p[0] - hi[0]), (lo[1] - p[1]).max(p[1] - hi[1])];
+            let outside = d[0].max(0.0).hypot(d[1].max(0.0));
+            if outside > 0.0 { -outside } else { -d[0].max(d[1]) }
+        };
+        let field = (0..grid.height)
+            .flat_map(|y| (0..grid.width).map(move |x| [x as f64 + 0.5, y as f64 + 0.5]))
+            .map(|p| {
+                let d = rect_distance(p, [20.0, 20.0], [40.0, 30.0]).max(rect_distance(p, [20.0, 20.0], [30.0, 45.0]));
+                (2.0 * (d / 2.0).tanh()) as f32
+            })
+            .collect();
+        (grid, field)
+    }
+
+    /// Hits on the two faces of the building's corner seen from `scanner`, with position and
+    /// normal noise, the whole scan turned by `turn`.
+    fn corner_scan(rng: &mut Rng, scanner: [f64; 2], turn: f64) -> Vec<HitNormal> {
+        let (c, s) = (turn.cos(), turn.sin());
+        let rotate = |v: [f64; 2]| [c * v[0] - s * v[1], s * v[0] + c * v[1]];
+        (0..40)
+            .map(|i| {
+                let (p, n) = if i % 2 == 0 {
+                    ([20.0 + rng.gaussian(0.0, 0.05), 20.5 + i as f64 * 0.45], [-1.0, 0.0])
+                } else {
+                    ([20.5 + i as f64 * 0.45, 20.0 + rng.gaussian(0.0, 0.05)], [0.0, -1.0])
+                };
+                let a = rng.gaussian(0.0, 0.1);
+                let n = [n[0] * a.cos() - n[1] * a.sin(), n[0] * a.sin() + n[1] * a.cos()];
+                HitNormal { rel: rotate([p[0] - scanner[0], p[1] - scanner[1]]), normal: rotate(n) }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn giving_up_on_hopeless_poses_changes_no_placement() {
+        let (grid, field) = l_building();
+        let mut rng = Rng::new(11);
+        let (mut scored_pruned, mut scored_full, mut placed) = (0, 0, 0);
+        for case in 0..200 {
+            let scanner = [rng.range(8.0, 16.0), rng.range(8.0, 16.0)];
+            let turn = rng.gaussian(0.0, 0.05);
+            let normals = corner_scan(&mut rng, scanner, turn);
+            let logged = [scanner[0] + rng.gaussian(0.0, 1.5), scanner[1] + rng.gaussian(0.0, 1.5)];
+            let params = SurfaceParams {
+                beta: [0.5, 2.0, 0.1][case % 3],
+                threshold: if case % 2 == 0 { 0.0 } else { 0.6 },
+                min_margin: if case % 4 == 0 { f64::NEG_INFINITY } else { 3.0 },
+                ..SurfaceParams::default()
+            };
+            let sigma = rng.range(0.5, 2.5);
+            let (pruned, a) = search(&grid, &field, &normals, logged, sigma, &params, true);
+            let (full, b) = search(&grid, &field, &normals, logged, sigma, &params, false);
+            assert_eq!(pruned, full, "case {case}");
+            placed += pruned.is_some() as usize;
+            scored_pruned += a;
+            scored_full += b;
+        }
+        println!("{placed} of 200 placed; {scored_pruned} of {scored_full} hits scored with the shortcut");
+        // Both verdicts occur, and the shortcut does save work.
+        assert!((20..180).contains(&placed), "{placed} of 200 placed");
+        assert!(scored_pruned * 10 < scored_full * 9, "{scored_pruned} of {scored_full} hits scored");
+    }
 }
