@@ -14,6 +14,9 @@ use serde::{Deserialize, Serialize};
 pub const SURFACE_BAND_CELLS: usize = 2;
 /// Placed scans that must agree before a cell changes class.
 pub const MIN_VOTES: u32 = 2;
+/// How many times the other side's votes a verdict needs: with fewer, the placed scans disagree
+/// (a surface through the cell, or poses a few centimetres apart) and the fused evidence stands.
+pub const MAJORITY: u64 = 2;
 
 /// W^k of Section IV-C, applying to the layers H as stored (likelihood units).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
@@ -177,10 +180,10 @@ impl FusedMap {
 }
 
 /// Within `band` cells of a class boundary of the map before anti-aliasing, a cell seen by
-/// placed scans takes their verdict: obstacle if at least as many placed scans ended in it as
-/// saw through it, movable otherwise. Farther from a boundary the fused evidence stands: blur
-/// is a boundary's problem, and a scan placed wrongly must not carve a building or wall a
-/// street.
+/// placed scans takes their verdict when it is clear: obstacle if at least [`MAJORITY`] times as
+/// many votes say "hit" as say "free", movable the other way round, otherwise the class before.
+/// Farther from a boundary the fused evidence stands: blur is a boundary's problem, and a scan
+/// placed wrongly must not carve a building or wall a street.
 pub fn apply_surface(grid: &GridSpec, before: &[CellClass], hit: &[u32], free: &[u32], band: usize) -> Vec<CellClass> {
     let near = boundary_band(grid, before, band);
     before
@@ -190,12 +193,15 @@ pub fn apply_surface(grid: &GridSpec, before: &[CellClass], hit: &[u32], free: &
             let h = hit.get(i).copied().unwrap_or(0);
             let f = free.get(i).copied().unwrap_or(0);
             let min = MIN_VOTES * UNIT;
+            let (hits, frees) = (u64::from(h), u64::from(f));
             if !near[i] || h.max(f) < min {
                 c
-            } else if h >= f {
+            } else if hits >= MAJORITY * frees {
                 CellClass::Obstacle
-            } else {
+            } else if frees >= MAJORITY * hits {
                 CellClass::Movable
+            } else {
+                c
             }
         })
         .collect()

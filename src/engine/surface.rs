@@ -6,11 +6,14 @@
 //! normal-agreement likelihood of the weight filter (Section IV-C), multiplied by the position
 //! and heading error densities (Gaussian, σ = the pose's position σ and `heading_sigma_rad`).
 //! The search is coarse to fine: a grid of shifts and turns, then a finer grid around the best.
-//! A placement whose mean agreement passes `threshold` is applied: its beams vote "hit" for the
-//! cell where they end and "free" for the cells they cross up to one cell before it, and those
-//! votes decide the class of the cells they touch in the map after anti-aliasing. Beams that
-//! meet the surface at a grazing angle (over 60° from its normal) vote only "hit": with any
-//! pose error they run inside the wall before they end, and would clear it.
+//! A placement whose mean agreement passes `threshold` is applied: its beams vote "free" for the
+//! cells they cross up to one cell before their end, and the cells around where a beam ends vote
+//! by the side of the surface their centre is on (a cell's class is its centre's): "hit" behind
+//! the surface line through the hit and its neighbours, "free" in front. Those votes decide the
+//! class of the cells near a boundary when one side has twice the other's
+//! ([`super::fusion::apply_surface`]). Beams that meet the surface at a grazing angle (over 60°
+//! from its normal) vote only "hit", for the cell where they end: with any pose error they run
+//! inside the wall before they end, and would clear it.
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, UNIT, sample_field};
@@ -298,23 +301,49 @@ pub fn vote_scan(
             }
             Beam::Hit(r) => {
                 let p = point(j, r);
-                if let Some(cell) = grid.index_at(p) {
-                    labeler.label_obstacle(cell, Channel::SurfaceHit, UNIT);
-                }
-                // Incidence from the neighbouring hits: |cos| between the beam and the surface
-                // normal is |sin| between the beam and the tangent.
+                // The surface there, from the neighbouring hits: its tangent, and whether the
+                // beam meets it at a grazing angle (|cos| between the beam and the surface
+                // normal is |sin| between the beam and the tangent).
                 let neighbours = (j.checked_sub(1).map(|i| (i, beams[i])), beams.get(j + 1).map(|b| (j + 1, *b)));
-                let grazing = match neighbours {
+                let tangent = match neighbours {
                     (Some((ia, Beam::Hit(ra))), Some((ib, Beam::Hit(rb)))) => {
                         let (pa, pb) = (point(ia, ra), point(ib, rb));
                         let t = [pb[0] - pa[0], pb[1] - pa[1]];
                         let tl = (t[0] * t[0] + t[1] * t[1]).sqrt();
-                        tl < 1e-9 || (dir[0] * t[1] - dir[1] * t[0]).abs() / tl < 0.5
+                        (tl >= 1e-9 && (dir[0] * t[1] - dir[1] * t[0]).abs() / tl >= 0.5).then_some(t)
                     }
-                    _ => true,
+                    _ => None,
                 };
-                if grazing {
+                let Some(t) = tangent else {
+                    if let Some(cell) = grid.index_at(p) {
+                        labeler.label_obstacle(cell, Channel::SurfaceHit, UNIT);
+                    }
                     continue;
+                };
+                // A cell's class is that of its centre: the cells around the hit vote "hit" when
+                // their centre lies behind the surface line and "free" when it lies in front.
+                let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+                let scanner_side = cross(t, [xy[0] - p[0], xy[1] - p[1]]);
+                let [u, v] = grid.cell_from_world(p);
+                let (cu, cv) = (u.floor() as i64, v.floor() as i64);
+                for dv in -1..=1 {
+                    for du in -1..=1 {
+                        let (x, y) = (cu + du, cv + dv);
+                        if x < 0 || y < 0 || x >= grid.width as i64 || y >= grid.height as i64 {
+                            continue;
+                        }
+                        let c = grid.world_from_cell(x as usize, y as usize);
+                        let rel = [c[0] - p[0], c[1] - p[1]];
+                        if rel[0] * rel[0] + rel[1] * rel[1] > grid.cell_m * grid.cell_m {
+                            continue;
+                        }
+                        let cell = grid.index(x as usize, y as usize);
+                        if cross(t, rel) * scanner_side < 0.0 {
+                            labeler.label_obstacle(cell, Channel::SurfaceHit, UNIT);
+                        } else {
+                            labeler.label_movable(cell, Channel::SurfaceFree);
+                        }
+                    }
                 }
                 let stop = r - grid.cell_m;
                 if stop > 0.0 {
@@ -371,6 +400,56 @@ mod tests {
                 HitNormal { rel: rotate([p[0] - scanner[0], p[1] - scanner[1]]), normal: rotate(n) }
             })
             .collect()
+    }
+
+    #[test]
+    fn cells_at_a_surface_vote_by_the_side_their_centre_is_on() {
+        // A wall along y = 10.3 + 0.2·x (not on cell edges), seen from below: the ranges of a
+        // 180° scan from (10, 4) to that line. Every cell around the hits whose centre lies
+        // above the line is voted "hit", every one below "free", and no cell both.
+        let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 20, height: 20 };
+        let (origin, wall) = ([10.0, 4.0], |x: f64| 10.3 + 0.2 * x);
+        let (angle_min, step, beams) = (20f64.to_radians(), 0.5f64.to_radians(), 281);
+        let ranges: Vec<f32> = (0..beams)
+            .map(|j| {
+                let a: f64 = angle_min + j as f64 * step;
+                // origin + r·(cos a, sin a) on the line: 4 + r·sin a = 10.3 + 0.2·(10 + r·cos a).
+                ((wall(origin[0]) - origin[1]) / (a.sin() - 0.2 * a.cos())) as f32
+            })
+            .collect();
+        let scan = Scan {
+            t_s: 0.0,
+            node: 0,
+            yaw_rad: 0.0,
+            pitch_rad: 0.0,
+            roll_rad: 0.0,
+            angle_min_rad: angle_min,
+            angle_step_rad: step,
+            ranges_m: ranges.into(),
+            xy: None,
+        };
+        let lrs = LrsParams { max_range_m: 30.0, reach_m: 30.0 };
+        let mut labeler = Labeler::new(grid);
+        let mut delta = DeltaBuilder::new();
+        vote_scan(&mut labeler, &scan, origin, 0.0, &lrs, &mut delta);
+        let mut imp = crate::engine::layers::Impulses::new(grid.len());
+        imp.apply(&delta.finish());
+        let hit = imp.channel(Channel::SurfaceHit.index()).expect("hit votes");
+        let free = imp.channel(Channel::SurfaceFree.index()).expect("free votes");
+        let (mut above, mut below) = (0, 0);
+        for (i, (&h, &f)) in hit.iter().zip(free).enumerate() {
+            let (x, y) = grid.coords(i);
+            let c = grid.world_from_cell(x, y);
+            if c[1] > wall(c[0]) {
+                assert_eq!(f, 0, "cell {x}, {y} behind the wall voted free");
+                above += (h > 0) as usize;
+            } else {
+                assert_eq!(h, 0, "cell {x}, {y} in front of the wall voted hit");
+                below += (f > 0 && (c[1] - wall(c[0])).abs() < 1.5) as usize;
+            }
+        }
+        // The cells along the wall on both sides got votes.
+        assert!(above >= 15 && below >= 15, "{above} cells voted hit, {below} free along the wall");
     }
 
     #[test]
