@@ -164,3 +164,25 @@ fn an_indoor_walk_fills_the_indoor_layers_and_is_mapped_indoors() {
     assert_eq!(snap.map.after[wall], rescuemap::engine::CellClass::Obstacle);
     println!("indoor weights {:?}", snap.record.indoor_weights);
 }
+
+#[test]
+fn search_steps_that_would_stall_the_placement_are_refused_or_bounded() {
+    let block = block_drill(4, 20.0, Sources::clean(), 2);
+    let mut config = EngineConfig::for_drill(&block.drill, Method::Adaptive).unwrap();
+    for (key, bad) in
+        [("surface.coarse_step_m", "0"), ("surface.coarse_turn_rad", "-1"), ("surface.coarse_step_m", "NaN")]
+    {
+        let err = config.set(key, bad).unwrap_err();
+        assert!(err.contains(key) && err.contains("positive"), "{key}={bad}: {err}");
+    }
+    config.set("surface.coarse_step_m", "0.5").unwrap();
+    config.set("surface.hits_per_scan", "24").unwrap();
+    assert_eq!((config.surface.coarse_step_m, config.surface.hits_per_scan), (0.5, 24));
+    // A struct literal can still hold a step of almost nothing: the search takes at most 16 steps
+    // each side, so a drill runs through instead of asking for billions of poses.
+    config.surface.coarse_step_m = 1e-12;
+    config.surface.coarse_turn_rad = 1e-12;
+    config.surface.max_turn_rad = 1e9;
+    let (engine, windows) = Engine::run(&block.drill, config).unwrap();
+    assert_eq!(engine.len(), windows.windows.len());
+}

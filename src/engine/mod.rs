@@ -87,6 +87,10 @@ impl EngineConfig {
     /// command line.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         let num = || value.parse::<f64>().map_err(|_| format!("{key}: expected a number, got {value:?}"));
+        let positive = || match num()? {
+            v if v.is_finite() && v > 0.0 => Ok(v),
+            _ => Err(format!("{key}: expected a positive number, got {value:?}")),
+        };
         let f = &mut self.filter;
         let s = &mut self.surface;
         match key {
@@ -130,6 +134,10 @@ impl EngineConfig {
             "surface.beta" => s.beta = num()?,
             "surface.min_margin" => s.min_margin = num()?,
             "surface.max_shift_m" => s.max_shift_m = num()?,
+            "surface.coarse_step_m" => s.coarse_step_m = positive()?,
+            "surface.max_turn_rad" => s.max_turn_rad = num()?,
+            "surface.coarse_turn_rad" => s.coarse_turn_rad = positive()?,
+            "surface.hits_per_scan" => s.hits_per_scan = num()? as usize,
             "surface.enabled" => s.enabled = value == "true" || value == "1",
             "smooth.half_window_s" => self.window.smooth.half_window_s = num()?,
             "window.max_gap_s" => self.window.max_gap_s = num()?,

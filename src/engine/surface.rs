@@ -88,6 +88,9 @@ pub struct PoseScratch {
     scored: usize,
 }
 
+/// The most coarse shifts (per axis) or turns the search takes on each side of the logged pose.
+const MAX_STEPS: f64 = 16.0;
+
 /// Hits scored between two looks at `give_up`.
 const HITS_PER_LOOK: usize = 8;
 
@@ -213,8 +216,10 @@ fn search(
         }
     };
     let exact = |s: Result<(f64, f64), f64>| s.unwrap_or((f64::NAN, f64::NAN));
+    // Steps each side of 0, at most MAX_STEPS (a zero or tiny step would otherwise ask for
+    // millions; NaN gives none).
     let steps = |max: f64, step: f64| -> Vec<f64> {
-        let n = (max / step).floor() as i64;
+        let n = (max / step).floor().clamp(0.0, MAX_STEPS) as i64;
         (-n..=n).map(|i| i as f64 * step).collect()
     };
     // Each coarse pose with its log posterior, or the bound below the best so far that ended it.
