@@ -288,21 +288,32 @@ pub fn vote_scan(
     delta: &mut DeltaBuilder,
 ) {
     let grid = labeler.grid;
-    let n = scan.ranges_m.len();
-    let beams: Vec<Beam> = scan.ranges_m.iter().map(|r| lrs.classify(r)).collect();
+    let ranges: Vec<f32> = scan.ranges_m.iter().collect();
+    let beams: Vec<Beam> = ranges.iter().map(|&r| lrs.classify(r)).collect();
     let point = |j: usize, r: f64| {
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
         [xy[0] + r * libm::cos(a), xy[1] + r * libm::sin(a)]
     };
     labeler.begin_log();
-    for j in 0..n {
+    for j in 0..beams.len() {
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
         let dir = [libm::cos(a), libm::sin(a)];
         match beams[j] {
             Beam::Invalid => {}
             Beam::Clear => {
-                let end = [xy[0] + dir[0] * lrs.max_range_m, xy[1] + dir[1] * lrs.max_range_m];
-                walk_segment(&grid, xy, end, |cell, _, _| labeler.label_movable(cell, Channel::SurfaceFree));
+                // Free along R_L, through the cells the beam leaves before its end; a surface
+                // measured beyond R_L but within a cell of it ends the run a cell before it, as
+                // for a hit.
+                let r = f64::from(ranges[j]);
+                let len = if r < lrs.reach_m { lrs.max_range_m.min(r - grid.cell_m) } else { lrs.max_range_m };
+                if len > 0.0 {
+                    let end = [xy[0] + dir[0] * len, xy[1] + dir[1] * len];
+                    walk_segment(&grid, xy, end, |cell, _, exit| {
+                        if exit <= len {
+                            labeler.label_movable(cell, Channel::SurfaceFree);
+                        }
+                    });
+                }
             }
             Beam::Hit(r) => {
                 let p = point(j, r);
