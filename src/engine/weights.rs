@@ -154,19 +154,42 @@ pub struct LinkEvidence {
 
 impl LinkEvidence {
     pub fn new(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
-        let signed: Vec<[f32; 4]> = cells.iter().map(|c| std::array::from_fn(|l| SIGNS[l] * c[l])).collect();
-        let mut keep: Vec<[f32; 4]> = Vec::new();
-        for (i, a) in signed.iter().enumerate() {
-            let dominated = signed
-                .iter()
-                .enumerate()
-                .any(|(j, b)| j != i && (0..4).all(|l| b[l] >= a[l]) && ((0..4).any(|l| b[l] > a[l]) || j < i));
-            if !dominated {
-                keep.push(cells[i]);
-            }
-        }
-        LinkEvidence { heard, cells: keep }
+        let keep = undominated(&cells);
+        LinkEvidence { heard, cells: keep.into_iter().map(|i| cells[i]).collect() }
     }
+}
+
+/// Whether cell j's signed terms `b` dominate cell i's `a`: no smaller in any term, and larger
+/// in one (or, for equal terms, the earlier cell).
+fn dominates(b: &[f32; 4], j: usize, a: &[f32; 4], i: usize) -> bool {
+    j != i && (0..4).all(|l| b[l] >= a[l]) && ((0..4).any(|l| b[l] > a[l]) || j < i)
+}
+
+/// The indices, in order, of the cells no other cell dominates in the signed terms.
+///
+/// Domination is a strict partial order, so every dominated cell is dominated by an undominated
+/// one, and taking the cells in an order where a dominating cell comes before the cells it
+/// dominates (terms descending, lexicographically, then the index), each needs checking only
+/// against the undominated cells found so far: O(n·k) for k undominated cells, not O(n²).
+fn undominated(cells: &[[f32; 4]]) -> Vec<usize> {
+    // + 0.0 turns −0 into +0, which `>=` treats as equal and `total_cmp` would not.
+    let signed: Vec<[f32; 4]> = cells.iter().map(|c| std::array::from_fn(|l| SIGNS[l] * c[l] + 0.0)).collect();
+    let mut order: Vec<usize> = (0..cells.len()).collect();
+    order.sort_by(|&i, &j| {
+        (0..4)
+            .map(|l| signed[j][l].total_cmp(&signed[i][l]))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(i.cmp(&j))
+    });
+    let mut keep: Vec<usize> = Vec::new();
+    for i in order {
+        if !keep.iter().any(|&j| dominates(&signed[j], j, &signed[i], i)) {
+            keep.push(i);
+        }
+    }
+    keep.sort_unstable();
+    keep
 }
 
 /// Everything window k offers the filter.
@@ -501,6 +524,24 @@ mod tests {
         assert_eq!(e.cells, vec![[1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 2.0, 0.0]]);
         let dup = LinkEvidence::new(true, vec![[1.0; 4], [1.0; 4]]);
         assert_eq!(dup.cells.len(), 1);
+    }
+
+    #[test]
+    fn the_undominated_cells_are_those_of_the_pairwise_definition() {
+        // Random cells with many ties (values from a few levels, signed zeros among them),
+        // against the definition checked pair by pair.
+        let mut rng = Rng::new(5);
+        let levels = [-0.0f32, 0.0, 0.25, 0.5, 1.0, 2.0, 1e-7];
+        for case in 0..2000 {
+            let n = 1 + case % 40;
+            let cells: Vec<[f32; 4]> = (0..n)
+                .map(|_| std::array::from_fn(|_| levels[(rng.uniform() * levels.len() as f64) as usize % levels.len()]))
+                .collect();
+            let signed: Vec<[f32; 4]> = cells.iter().map(|c| std::array::from_fn(|l| SIGNS[l] * c[l])).collect();
+            let pairwise: Vec<usize> =
+                (0..n).filter(|&i| !(0..n).any(|j| dominates(&signed[j], j, &signed[i], i))).collect();
+            assert_eq!(undominated(&cells), pairwise, "case {case}: {cells:?}");
+        }
     }
 
     #[test]
