@@ -143,10 +143,17 @@ fn the_same_logs_and_seed_give_the_same_bits() {
     assert_ne!(a.records()[last].outdoor.map, c.records()[last].outdoor.map);
     let h = fingerprint(&a.snapshot(last).unwrap());
     say!("map fingerprint {h:016x}");
+    // The same value natively and in the browser (this file runs in both): all transcendental
+    // functions go through libm and all randomness through the seeded Rng, so the bits agree
+    // across platforms. It changes whenever the engine's results do; then the native run prints
+    // the new value to put here, and the browser run checks it.
+    assert_eq!(h, FINGERPRINT, "map fingerprint {h:016x}, expected {FINGERPRINT:016x}");
 }
 
-/// FNV-1a over the map classes and the weights' bits, printed so runs on different platforms
-/// can be compared by eye.
+/// [`fingerprint`] of the adaptive map and weights of the block drill above.
+const FINGERPRINT: u64 = 0x707e_969d_cb83_1250;
+
+/// FNV-1a over the map classes and the weights' bits.
 fn fingerprint(s: &Snapshot) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |b: u8| {
