@@ -12,8 +12,9 @@
 //! the surface line through the hit and its neighbours, "free" in front. Those votes decide the
 //! class of the cells near a boundary when one side has twice the other's
 //! ([`super::fusion::apply_surface`]). Beams that meet the surface at a grazing angle (over 60°
-//! from its normal) vote only "hit", for the cell where they end: with any pose error they run
-//! inside the wall before they end, and would clear it.
+//! from its normal), at a depth jump or without a hit on both sides vote only "hit", for the
+//! cell where they end: with any pose error a grazing beam runs inside the wall before it ends,
+//! and would clear it.
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, UNIT, sample_field};
@@ -30,6 +31,8 @@ pub struct SurfaceParams {
     pub hits_per_scan: usize,
     /// The largest shift searched, metres (capped further at 2σ of the pose).
     pub max_shift_m: f64,
+    /// Steps of the coarse search. It takes at most 16 steps each side of the logged pose, so a
+    /// step below a sixteenth of the largest shift or turn searches a smaller range.
     pub coarse_step_m: f64,
     pub max_turn_rad: f64,
     pub coarse_turn_rad: f64,
@@ -95,9 +98,10 @@ const MAX_STEPS: f64 = 16.0;
 const HITS_PER_LOOK: usize = 8;
 
 /// The sum of the agreements of the scan's normals posed at (xy + shift, turned) with `field`
-/// (M − α over the grid), in hit order (hits outside the grid add nothing). After every [`HITS_PER_LOOK`] hits `give_up(sum so far, hits left)` may end the
-/// sum early: then None. The agreements are evaluated in batches of that size, the same values
-/// as one `agreement` call per hit.
+/// (M − α over the grid), in hit order (hits outside the grid add nothing). After every
+/// [`HITS_PER_LOOK`] hits `give_up(sum so far, hits left)` may end the sum early: then None. The
+/// agreements are evaluated in batches of that size, the same values as one `agreement` call
+/// per hit.
 #[allow(clippy::too_many_arguments)]
 fn agreement_sum(
     grid: &GridSpec,
@@ -155,8 +159,11 @@ pub fn search_reach_m(sigma_m: f64, cell_m: f64, params: &SurfaceParams) -> f64 
     std::f64::consts::SQRT_2 * (max_shift + 0.5 * coarse_step.abs())
 }
 
-/// Searches the best pose of a scan; returns (shift, turn, mean agreement) if the agreement
-/// passes the threshold.
+/// (shift, turn, mean agreement) of a placed scan.
+pub type PlacedPose = ([f64; 2], f64, f64);
+
+/// Searches the best pose of a scan; returns it if the agreement passes the threshold and no
+/// pose well away from it comes close.
 pub fn place_scan(
     grid: &GridSpec,
     field: &[f32],
@@ -164,12 +171,12 @@ pub fn place_scan(
     xy: [f64; 2],
     sigma_m: f64,
     params: &SurfaceParams,
-) -> Option<([f64; 2], f64, f64)> {
+) -> Option<PlacedPose> {
     search(grid, field, normals, xy, sigma_m, params, true).0
 }
 
-/// [`place_scan`], giving up on hopeless poses early only when `prunes`; also returns the number
-/// of hits scored.
+/// [`place_scan`], giving up on hopeless poses early only when `prunes`; also returns the best
+/// pose's log posterior and its rival's, and the number of hits scored.
 fn search(
     grid: &GridSpec,
     field: &[f32],
@@ -178,9 +185,9 @@ fn search(
     sigma_m: f64,
     params: &SurfaceParams,
     prunes: bool,
-) -> (Option<([f64; 2], f64, f64)>, usize) {
+) -> (Option<PlacedPose>, [f64; 2], usize) {
     if normals.len() < 8 {
-        return (None, 0);
+        return (None, [f64::NAN; 2], 0);
     }
     let (sigma, max_shift, coarse_step) = search_steps(sigma_m, grid.cell_m, params);
     let d0 = params.d0_m as f32;
@@ -192,7 +199,7 @@ fn search(
     // a; or, when the pose cannot reach `floor`, Err(an upper bound of its log posterior). Every
     // hit's agreement is at most 1, so the hits not yet scored can add at most one each: once
     // that bound falls below the floor, the rest is not computed. The slack covers the f32
-    // rounding of the sum (well under 10⁻³ for a scan's hits), so the bound is never below the
+    // rounding of the sum (under 2·10⁻⁴ for 40 hits, growing as n²), so the bound is never below the
     // exact score and a pose given up on could not have reached the floor. Without a positive
     // β the bound does not hold, and nothing is given up.
     let prunes = prunes && params.beta > 0.0;
@@ -201,9 +208,11 @@ fn search(
         let log_prior = -(shift[0] * shift[0] + shift[1] * shift[1]) / (2.0 * sigma * sigma)
             - (turn * turn) / (2.0 * params.heading_sigma_rad * params.heading_sigma_rad);
         let score = |a: f64| params.beta * n * (a - 1.0) + log_prior;
+        // Each of the n f32 additions rounds by at most half an ulp of a sum no larger than n.
+        let slack = 1e-3 + n * n * 1.2e-7;
         let mut bound = f64::NAN;
         let acc = agreement_sum(grid, field, hits, xy, shift, turn, d0, &mut scratch, |acc, left| {
-            let most = acc as f64 + left as f64 * (1.0 + 1e-4) + 1e-3;
+            let most = acc as f64 + left as f64 * (1.0 + 1e-4) + slack;
             bound = score(most / n);
             prunes && bound < floor
         });
@@ -274,11 +283,16 @@ fn search(
         .map_or(f64::NEG_INFINITY, |(s, t, _)| exact(score_with(normals, s, t, f64::NEG_INFINITY)).0);
     let margin = log_post - rival;
     let placed = (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement));
-    (placed, scratch.scored)
+    (placed, [log_post, rival], scratch.scored)
 }
 
-/// Votes of one placed scan: "hit" where each beam ends, "free" up to one cell before it
-/// (none for grazing beams), "free" along the whole R_L for beams without a return.
+/// Votes of one placed scan. A beam that ends on a surface it meets squarely (its neighbours hit
+/// the same surface, within 60° of its normal) votes "free" through the cells it leaves a cell
+/// before its end, and the cells within a cell of its end vote by their centre's side of the
+/// surface line: "hit" behind, "free" in front. Other beams that end on a surface (grazing, at
+/// a depth jump, or without a hit on both sides) vote only "hit", for the cell they end in. A
+/// beam without a surface within R_L votes "free" through the cells it leaves before R_L, or
+/// before a cell short of its surface when that lies just beyond R_L.
 pub fn vote_scan(
     labeler: &mut Labeler,
     scan: &Scan,
@@ -320,9 +334,20 @@ pub fn vote_scan(
                 // The surface there, from the neighbouring hits: its tangent, and whether the
                 // beam meets it at a grazing angle (|cos| between the beam and the surface
                 // normal is |sin| between the beam and the tangent).
-                let neighbours = (j.checked_sub(1).map(|i| (i, beams[i])), beams.get(j + 1).map(|b| (j + 1, *b)));
-                let tangent = match neighbours {
-                    (Some((ia, Beam::Hit(ra))), Some((ib, Beam::Hit(rb)))) => {
+                // A neighbour's return counts even beyond R_L: it is on a surface all the same.
+                let surface = |i: usize| {
+                    let r = f64::from(ranges[i]);
+                    (r.is_finite() && r > 0.0 && r < lrs.reach_m).then_some((i, r))
+                };
+                let tangent = match (
+                    j.checked_sub(1).and_then(surface),
+                    (j + 1 < ranges.len()).then(|| surface(j + 1)).flatten(),
+                ) {
+                    // Across a depth jump the neighbours lie on another surface (the rule of
+                    // `normals::scan_normals`).
+                    (Some((ia, ra)), Some((ib, rb)))
+                        if (ra - r).abs() <= 0.2 + 0.05 * r && (rb - r).abs() <= 0.2 + 0.05 * r =>
+                    {
                         let (pa, pb) = (point(ia, ra), point(ib, rb));
                         let t = [pb[0] - pa[0], pb[1] - pa[1]];
                         let tl = (t[0] * t[0] + t[1] * t[1]).sqrt();
@@ -341,6 +366,10 @@ pub fn vote_scan(
                 let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
                 let scanner_side = cross(t, [xy[0] - p[0], xy[1] - p[1]]);
                 let [u, v] = grid.cell_from_world(p);
+                // Cells of a hit far outside the grid would overflow the neighbour arithmetic.
+                if !(u > -2.0 && v > -2.0 && u < grid.width as f64 + 2.0 && v < grid.height as f64 + 2.0) {
+                    continue;
+                }
                 let (cu, cv) = (u.floor() as i64, v.floor() as i64);
                 for dv in -1..=1 {
                     for du in -1..=1 {
@@ -444,28 +473,39 @@ mod tests {
             ranges_m: ranges.into(),
             xy: None,
         };
-        let lrs = LrsParams { max_range_m: 30.0, reach_m: 30.0 };
-        let mut labeler = Labeler::new(grid);
-        let mut delta = DeltaBuilder::new();
-        vote_scan(&mut labeler, &scan, origin, 0.0, &lrs, &mut delta);
-        let mut imp = crate::engine::layers::Impulses::new(grid.len());
-        imp.apply(&delta.finish());
-        let hit = imp.channel(Channel::SurfaceHit.index()).expect("hit votes");
-        let free = imp.channel(Channel::SurfaceFree.index()).expect("free votes");
-        let (mut above, mut below) = (0, 0);
-        for (i, (&h, &f)) in hit.iter().zip(free).enumerate() {
-            let (x, y) = grid.coords(i);
-            let c = grid.world_from_cell(x, y);
-            if c[1] > wall(c[0]) {
-                assert_eq!(f, 0, "cell {x}, {y} behind the wall voted free");
-                above += (h > 0) as usize;
+        // R_L beyond the wall (every beam a hit), and R_L short of parts of it, the wall 8.1 m
+        // away at its nearest (beams that end beyond R_L vote free only up to a cell before their
+        // surface).
+        for r_l in [30.0, 8.5, 9.0, 9.5, 10.0, 11.0] {
+            let lrs = LrsParams { max_range_m: r_l, reach_m: 30.0 };
+            let mut labeler = Labeler::new(grid);
+            let mut delta = DeltaBuilder::new();
+            vote_scan(&mut labeler, &scan, origin, 0.0, &lrs, &mut delta);
+            let mut imp = crate::engine::layers::Impulses::new(grid.len());
+            imp.apply(&delta.finish());
+            let hit = imp.channel(Channel::SurfaceHit.index());
+            let free = imp.channel(Channel::SurfaceFree.index()).expect("free votes");
+            let (mut above, mut below) = (0, 0);
+            for (i, &f) in free.iter().enumerate() {
+                let h = hit.map_or(0, |hit| hit[i]);
+                let (x, y) = grid.coords(i);
+                let c = grid.world_from_cell(x, y);
+                if c[1] > wall(c[0]) {
+                    assert_eq!(f, 0, "R_L {r_l}: cell {x}, {y} behind the wall voted free");
+                    above += (h > 0) as usize;
+                } else {
+                    assert_eq!(h, 0, "R_L {r_l}: cell {x}, {y} in front of the wall voted hit");
+                    below += (f > 0 && (c[1] - wall(c[0])).abs() < 1.5) as usize;
+                }
+            }
+            // The cells along the wall on both sides got votes.
+            if r_l > 20.0 {
+                assert!(above >= 15 && below >= 15, "{above} cells voted hit, {below} free along the wall");
             } else {
-                assert_eq!(h, 0, "cell {x}, {y} in front of the wall voted hit");
-                below += (f > 0 && (c[1] - wall(c[0])).abs() < 1.5) as usize;
+                let voted = free.iter().filter(|&&f| f > 0).count();
+                assert!(voted >= 40, "R_L {r_l}: {voted} cells voted free");
             }
         }
-        // The cells along the wall on both sides got votes.
-        assert!(above >= 15 && below >= 15, "{above} cells voted hit, {below} free along the wall");
     }
 
     #[test]
@@ -485,9 +525,11 @@ mod tests {
                 ..SurfaceParams::default()
             };
             let sigma = rng.range(0.5, 2.5);
-            let (pruned, a) = search(&grid, &field, &normals, logged, sigma, &params, true);
-            let (full, b) = search(&grid, &field, &normals, logged, sigma, &params, false);
+            let (pruned, scores, a) = search(&grid, &field, &normals, logged, sigma, &params, true);
+            let (full, full_scores, b) = search(&grid, &field, &normals, logged, sigma, &params, false);
             assert_eq!(pruned, full, "case {case}");
+            // The same log posteriors of the best pose and its rival, bit for bit.
+            assert_eq!(scores.map(f64::to_bits), full_scores.map(f64::to_bits), "case {case}");
             placed += pruned.is_some() as usize;
             scored_pruned += a;
             scored_full += b;
