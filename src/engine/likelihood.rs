@@ -57,11 +57,19 @@ impl LrsParams {
         let r = range_m as f64;
         if !(r.is_finite() && r > 0.0) {
             Beam::Invalid
-        } else if r >= self.reach_m || r > self.max_range_m {
-            Beam::Clear
         } else {
-            Beam::Hit(r)
+            match self.surface_m(range_m) {
+                Some(r) if r <= self.max_range_m => Beam::Hit(r),
+                _ => Beam::Clear,
+            }
         }
+    }
+
+    /// The distance of the surface a beam returned from, within R_L or beyond it: None for no
+    /// return (at or beyond the scanner's reach) and no measurement.
+    pub fn surface_m(&self, range_m: f32) -> Option<f64> {
+        let r = range_m as f64;
+        (r.is_finite() && r > 0.0 && r < self.reach_m).then_some(r)
     }
 }
 

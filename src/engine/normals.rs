@@ -19,6 +19,13 @@ pub struct HitNormal {
     pub normal: [f64; 2],
 }
 
+/// Whether a hit at range `r` and its neighbours' at `ra` and `rb` lie on one surface: no depth
+/// jump over 0.2 m + 5 % of the range between them.
+pub fn on_one_surface(r: f64, ra: f64, rb: f64) -> bool {
+    let jump = 0.2 + 0.05 * r;
+    (ra - r).abs() <= jump && (rb - r).abs() <= jump
+}
+
 /// The normals of a scan's hits, at most `max_count` of them spread evenly over the scan.
 ///
 /// Which beams give a normal depends on the ranges alone (a hit between two hits without a
@@ -47,8 +54,7 @@ pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize
     let mut resolved = step.is_finite() && step <= 0.75;
     for j in 1..n.saturating_sub(1) {
         let (Some(r), Some(ra), Some(rb)) = (range(j), range(j - 1), range(j + 1)) else { continue };
-        let jump = 0.2 + 0.05 * r;
-        if (ra - r).abs() > jump || (rb - r).abs() > jump {
+        if !on_one_surface(r, ra, rb) {
             continue;
         }
         resolved &= ra.min(rb) * step >= 1e-6;

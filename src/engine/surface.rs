@@ -19,7 +19,7 @@
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, UNIT, sample_field};
 use super::likelihood::{Beam, Labeler, LrsParams};
-use super::normals::{HitNormal, agreements};
+use super::normals::{HitNormal, agreements, on_one_surface};
 use super::raster::walk_segment;
 use crate::drill::{NodeId, Scan};
 use serde::{Deserialize, Serialize};
@@ -308,6 +308,16 @@ pub fn vote_scan(
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
         [xy[0] + r * libm::cos(a), xy[1] + r * libm::sin(a)]
     };
+    // "Free" through the cells a beam along `dir` leaves within `len` of the scanner.
+    let free_run = |labeler: &mut Labeler, dir: [f64; 2], len: f64| {
+        if len > 0.0 {
+            walk_segment(&grid, xy, [xy[0] + dir[0] * len, xy[1] + dir[1] * len], |cell, _, exit| {
+                if exit <= len {
+                    labeler.label_movable(cell, Channel::SurfaceFree);
+                }
+            });
+        }
+    };
     labeler.begin_log();
     for j in 0..beams.len() {
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
@@ -318,16 +328,11 @@ pub fn vote_scan(
                 // Free along R_L, through the cells the beam leaves before its end; a surface
                 // measured beyond R_L but within a cell of it ends the run a cell before it, as
                 // for a hit.
-                let r = f64::from(ranges[j]);
-                let len = if r < lrs.reach_m { lrs.max_range_m.min(r - grid.cell_m) } else { lrs.max_range_m };
-                if len > 0.0 {
-                    let end = [xy[0] + dir[0] * len, xy[1] + dir[1] * len];
-                    walk_segment(&grid, xy, end, |cell, _, exit| {
-                        if exit <= len {
-                            labeler.label_movable(cell, Channel::SurfaceFree);
-                        }
-                    });
-                }
+                let len = match lrs.surface_m(ranges[j]) {
+                    Some(r) => lrs.max_range_m.min(r - grid.cell_m),
+                    None => lrs.max_range_m,
+                };
+                free_run(labeler, dir, len);
             }
             Beam::Hit(r) => {
                 let p = point(j, r);
@@ -335,19 +340,13 @@ pub fn vote_scan(
                 // beam meets it at a grazing angle (|cos| between the beam and the surface
                 // normal is |sin| between the beam and the tangent).
                 // A neighbour's return counts even beyond R_L: it is on a surface all the same.
-                let surface = |i: usize| {
-                    let r = f64::from(ranges[i]);
-                    (r.is_finite() && r > 0.0 && r < lrs.reach_m).then_some((i, r))
-                };
+                let surface = |i: usize| lrs.surface_m(ranges[i]).map(|r| (i, r));
                 let tangent = match (
                     j.checked_sub(1).and_then(surface),
                     (j + 1 < ranges.len()).then(|| surface(j + 1)).flatten(),
                 ) {
-                    // Across a depth jump the neighbours lie on another surface (the rule of
-                    // `normals::scan_normals`).
-                    (Some((ia, ra)), Some((ib, rb)))
-                        if (ra - r).abs() <= 0.2 + 0.05 * r && (rb - r).abs() <= 0.2 + 0.05 * r =>
-                    {
+                    // Across a depth jump the neighbours lie on another surface.
+                    (Some((ia, ra)), Some((ib, rb))) if on_one_surface(r, ra, rb) => {
                         let (pa, pb) = (point(ia, ra), point(ib, rb));
                         let t = [pb[0] - pa[0], pb[1] - pa[1]];
                         let tl = (t[0] * t[0] + t[1] * t[1]).sqrt();
@@ -390,14 +389,7 @@ pub fn vote_scan(
                         }
                     }
                 }
-                let stop = r - grid.cell_m;
-                if stop > 0.0 {
-                    walk_segment(&grid, xy, point(j, stop), |cell, _, exit| {
-                        if exit <= stop {
-                            labeler.label_movable(cell, Channel::SurfaceFree);
-                        }
-                    });
-                }
+                free_run(labeler, dir, r - grid.cell_m);
             }
         }
     }
