@@ -82,7 +82,7 @@ pub struct Placement {
 
 /// Buffers of [`agreement_sum`], reused across the poses of a search.
 #[derive(Clone, Debug, Default)]
-pub struct PoseScratch {
+struct PoseScratch {
     m: Vec<f32>,
     g: Vec<[f32; 2]>,
     n: Vec<[f32; 2]>,
