@@ -303,7 +303,6 @@ pub fn vote_scan(
 ) {
     let grid = labeler.grid;
     let ranges: Vec<f32> = scan.ranges_m.iter().collect();
-    let beams: Vec<Beam> = ranges.iter().map(|&r| lrs.classify(r)).collect();
     let point = |j: usize, r: f64| {
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
         [xy[0] + r * libm::cos(a), xy[1] + r * libm::sin(a)]
@@ -319,16 +318,16 @@ pub fn vote_scan(
         }
     };
     labeler.begin_log();
-    for j in 0..beams.len() {
+    for (j, &range) in ranges.iter().enumerate() {
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
         let dir = [libm::cos(a), libm::sin(a)];
-        match beams[j] {
+        match lrs.classify(range) {
             Beam::Invalid => {}
             Beam::Clear => {
                 // Free along R_L, through the cells the beam leaves before its end; a surface
                 // measured beyond R_L but within a cell of it ends the run a cell before it, as
                 // for a hit.
-                let len = match lrs.surface_m(ranges[j]) {
+                let len = match lrs.surface_m(range) {
                     Some(r) => lrs.max_range_m.min(r - grid.cell_m),
                     None => lrs.max_range_m,
                 };
