@@ -139,8 +139,17 @@ fn the_same_logs_and_seed_give_the_same_bits() {
     let last = a.len() - 1;
     assert!(same(&a.snapshot(last).unwrap(), &b.snapshot(last).unwrap()));
     assert_eq!(a.records(), b.records());
-    // Another seed draws other particles, so the weight estimates differ.
-    assert_ne!(a.records()[last].outdoor.map, c.records()[last].outdoor.map);
+    // The Gaussian filter draws nothing, so the seed does not move its estimate; the particle
+    // filter's seed draws other particles, and its estimates differ.
+    assert_eq!(a.records()[last].outdoor.map, c.records()[last].outdoor.map);
+    let particles = |seed| {
+        let mut config = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap();
+        config.set("filter.kind", "particles").unwrap();
+        config.seed = seed;
+        Engine::run(&drill, config).unwrap().0
+    };
+    let (p7, p8) = (particles(7), particles(8));
+    assert_ne!(p7.records()[last].outdoor.map, p8.records()[last].outdoor.map);
     let h = fingerprint(&a.snapshot(last).unwrap());
     say!("map fingerprint {h:016x}");
     // The same value natively and in the browser (this file runs in both): all transcendental
@@ -151,7 +160,7 @@ fn the_same_logs_and_seed_give_the_same_bits() {
 }
 
 /// [`fingerprint`] of the adaptive map and weights of the block drill above.
-const FINGERPRINT: u64 = 0x707e_969d_cb83_1250;
+const FINGERPRINT: u64 = 0x6527_e4a8_1ec0_f594;
 
 /// FNV-1a over the map classes and the weights' bits.
 fn fingerprint(s: &Snapshot) -> u64 {

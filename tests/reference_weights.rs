@@ -1,4 +1,4 @@
-//! The reference's brute-force weight search (in place of the particle filter of Eq. 5) on the
+//! The reference's brute-force weight search (in place of the filter of Eq. 5) on the
 //! block site where one source is made untrustworthy: the best grid point must lean on the
 //! other source, which is where the filter is checked to move (`tests/engine_methods.rs`,
 //! over 200 s; it is printed here at the same window for comparison, not checked: 60 windows
@@ -30,6 +30,6 @@ fn the_grid_optimum_leans_on_the_trustworthy_source() {
         assert_eq!(share > 0.5, want_lrs, "LRS share {share}");
         let (engine, _) = Engine::run(&drill, config.clone()).unwrap();
         let est = engine.records()[k].outdoor.map;
-        println!("  particle filter at the same window: {est:?}, LRS share {:.3}", (est[0] + est[1]) / 4.0);
+        println!("  filter at the same window: {est:?}, LRS share {:.3}", (est[0] + est[1]) / 4.0);
     }
 }

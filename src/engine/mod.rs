@@ -94,6 +94,13 @@ impl EngineConfig {
         let f = &mut self.filter;
         let s = &mut self.surface;
         match key {
+            "filter.kind" => {
+                f.kind = match value {
+                    "gaussian" => weights::FilterKind::Gaussian,
+                    "particles" => weights::FilterKind::Particles,
+                    _ => return Err(format!("{key}: expected gaussian or particles, got {value:?}")),
+                }
+            }
             "filter.particles" => f.particles = num()? as usize,
             "filter.step_w" => f.step_w = num()?,
             "filter.step_alpha" => f.step_alpha = num()?,

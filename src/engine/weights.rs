@@ -1,11 +1,22 @@
 //! Adaptive weights by recursive Bayesian estimation (Section IV-C, Eq. 5 and 6).
 //!
-//! The posterior P(W^k | logs through k) is carried by a particle filter: each window the
-//! particles take a Gaussian random-walk step (the transition P(W^k | W^(k−1)) "with mean 0"),
-//! are weighted by the likelihood P(L^k, C^k, P^k | W^k), and are resampled when the effective
-//! sample size falls below half. The estimate is the posterior mean (`Point::Mean`; the particle
-//! of highest kernel-density posterior is `Point::Density`), with the weighted standard
-//! deviation as the spread.
+//! Each window the posterior P(W^k | logs through k) takes the transition P(W^k | W^(k−1)), a
+//! Gaussian random walk "with mean 0", and is multiplied by the likelihood
+//! P(L^k, C^k, P^k | W^k). Two ways of carrying it ([`FilterKind`]):
+//! - `Gaussian` (the default): a Gaussian on the simplex. The random walk adds its covariance;
+//!   the window's log-likelihood is scored at sigma points a standard deviation from the mean
+//!   along the posterior's principal directions, fitted by a quadratic there, and the product
+//!   of the two is the new Gaussian. 10 likelihood evaluations a window outdoors and 3 indoors,
+//!   against 128 and 64 particles, and nothing random. Its estimate is the mean, its spread the
+//!   standard deviation along each weight.
+//! - `Particles`: weighted particles that take random-walk steps and are resampled when the
+//!   effective sample size falls below half. The estimate is the posterior mean
+//!   (`Point::Mean`; the particle of highest kernel-density posterior is `Point::Density`),
+//!   with the weighted standard deviation as the spread.
+//!
+//! On the simulated fields both give the same accuracy within the seeds' spread, also with
+//! paper-literal positions where the weights matter most (docs/engine.md, "The Gaussian
+//! filter"); the Gaussian one costs a twelfth of the likelihood evaluations.
 //!
 //! Choices the paper leaves open, and why (docs/engine.md has the measurements):
 //! - Scale. M ≥ α is unchanged when all weights and α scale together, so the weights live on
@@ -17,7 +28,8 @@
 //!   [`Estimate::raw`] returns.
 //! - Prior. The paper's recursion needs P(W^0); the empirical weights are the prior knowledge
 //!   it has, so the particles start from a symmetric Dirichlet(κ) on the simplex, centred on
-//!   w = 1 each (κ = 20: about ±0.2 a weight; κ = 1 is uniform), plus one particle exactly there.
+//!   w = 1 each (κ = 20: about ±0.2 a weight; κ = 1 is uniform), plus one particle exactly there;
+//!   the Gaussian starts with the Dirichlet's mean and covariance.
 //! - Evidence per window. The hits of a scan share its pose error and all of a window's items
 //!   score the same map, so they are far from independent; each source's window counts as
 //!   `items` = 4 items whatever its size. Summed over hundreds of items, a window's evidence
@@ -47,6 +59,7 @@
 //! - A window with neither hits nor links leaves the posterior as it was.
 
 use crate::rng::Rng;
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 /// Weights and α of one filter: [w_po, w_pm, w_co, w_cm, α] outdoors, [w_po, w_pm, 0, 0, α]
@@ -59,6 +72,9 @@ pub const SIGNS: [f32; 4] = [1.0, -1.0, 1.0, -1.0];
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FilterParams {
+    /// How the posterior is carried.
+    pub kind: FilterKind,
+    /// Particles of [`FilterKind::Particles`].
     pub particles: usize,
     /// Standard deviation of the random-walk step of each weight.
     pub step_w: f64,
@@ -95,6 +111,15 @@ pub struct FilterParams {
     pub point: Point,
 }
 
+/// How [`WeightFilter`] carries the posterior P(W^k | logs through k).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FilterKind {
+    /// Weighted particles, resampled when their effective sample size falls below half.
+    Particles,
+    /// A Gaussian on the simplex, updated from the likelihood at sigma points.
+    Gaussian,
+}
+
 /// The point estimate of W^k taken from the particles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Point {
@@ -107,6 +132,7 @@ pub enum Point {
 impl Default for FilterParams {
     fn default() -> Self {
         FilterParams {
+            kind: FilterKind::Gaussian,
             particles: 128,
             step_w: 0.03,
             step_alpha: 0.01,
@@ -209,6 +235,7 @@ pub struct Estimate {
     pub map: WeightVector,
     pub mean: WeightVector,
     pub std: WeightVector,
+    /// The particles' effective sample size; 0 for the Gaussian filter, which has none.
     pub ess: f64,
     /// False when the window had no evidence and the posterior was carried over.
     pub updated: bool,
@@ -274,16 +301,174 @@ fn log_sigmoid(x: f64) -> f64 {
     if x < -30.0 { x } else { -libm::log1p(libm::exp(-x)) }
 }
 
-/// The particle filter of Eq. 5 (outdoor, four weights) or Eq. 6 (indoor, two weights).
+/// The filter of Eq. 5 (outdoor, four weights) or Eq. 6 (indoor, two weights).
 #[derive(Clone, Debug)]
 pub struct WeightFilter {
     pub params: FilterParams,
     n_weights: usize,
     weight_sum: f64,
-    particles: Vec<WeightVector>,
-    log_w: Vec<f64>,
+    posterior: Posterior,
     rng: Rng,
     last: Estimate,
+}
+
+/// The posterior as a [`FilterKind`] carries it.
+#[derive(Clone, Debug)]
+enum Posterior {
+    Particles { particles: Vec<WeightVector>, log_w: Vec<f64> },
+    Gaussian(Gaussian),
+}
+
+/// A Gaussian posterior on the weights' simplex (and α's range, when α is estimated): a mean
+/// and the covariance of the coordinates z along orthonormal directions in which the weights
+/// may move without leaving Σw = const.
+#[derive(Clone, Debug)]
+struct Gaussian {
+    mean: WeightVector,
+    /// 5 × d: the free directions, columns orthonormal.
+    basis: DMatrix<f64>,
+    /// d × d, of z.
+    cov: DMatrix<f64>,
+    /// d × d, the random-walk step's covariance, added each window.
+    step: DMatrix<f64>,
+}
+
+impl Gaussian {
+    /// The prior: centred on w = 1 each, with the spread of the particle filter's Dirichlet(κ)
+    /// (whose covariance on the simplex Σw = n is n / (nκ + 1) along every direction of it),
+    /// and α uniform over the same range as the particles' start.
+    fn new(params: &FilterParams, n_weights: usize) -> Gaussian {
+        let kappa = if params.prior_kappa.is_nan() {
+            1.0
+        } else {
+            params.prior_kappa.clamp(PRIOR_KAPPA_RANGE.0, PRIOR_KAPPA_RANGE.1)
+        };
+        let n = n_weights as f64;
+        let (alpha_lo, alpha_hi) = (-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
+        let alpha_free = params.alpha_max > -params.alpha_limit;
+        // Helmert directions: (1, …, 1, −k, 0, …) / √(k(k + 1)), k = 1..n−1, then α's axis.
+        let mut columns: Vec<[f64; 5]> = (1..n_weights)
+            .map(|k| {
+                let norm = ((k * (k + 1)) as f64).sqrt();
+                std::array::from_fn(|i| match i {
+                    i if i < k => 1.0 / norm,
+                    i if i == k => -(k as f64) / norm,
+                    _ => 0.0,
+                })
+            })
+            .collect();
+        let mut prior = vec![n / (n * kappa + 1.0); columns.len()];
+        let mut step = vec![params.step_w * params.step_w; columns.len()];
+        if alpha_free {
+            columns.push(std::array::from_fn(|i| if i == ALPHA { 1.0 } else { 0.0 }));
+            prior.push(
+                ((alpha_hi - alpha_lo) * (alpha_hi - alpha_lo) / 12.0).max(params.step_alpha * params.step_alpha),
+            );
+            step.push(params.step_alpha * params.step_alpha);
+        }
+        let d = columns.len();
+        let mut mean = [0.0; 5];
+        mean[..n_weights].fill(1.0);
+        mean[ALPHA] = if alpha_free { 0.5 * (alpha_lo + alpha_hi) } else { 0.0 };
+        Gaussian {
+            mean,
+            basis: DMatrix::from_fn(5, d, |i, j| columns[j][i]),
+            cov: DMatrix::from_diagonal(&DVector::from_vec(prior)),
+            step: DMatrix::from_diagonal(&DVector::from_vec(step)),
+        }
+    }
+}
+
+/// Spacing of the sigma points, in standard deviations of the predicted posterior.
+const SIGMA_SPACING: f64 = 1.0;
+
+impl Gaussian {
+    /// The weights at z = `dz` from the mean, made feasible: no negative weight, on the simplex,
+    /// α in its range.
+    fn at(&self, dz: &DVector<f64>, n_weights: usize, weight_sum: f64, params: &FilterParams) -> WeightVector {
+        let dx = &self.basis * dz;
+        let mut x: WeightVector = std::array::from_fn(|i| self.mean[i] + dx[i]);
+        feasible(&mut x, n_weights, weight_sum, params);
+        x
+    }
+
+    /// Eq. 5/6 with a Gaussian posterior: the random-walk step widens it; the window's
+    /// log-likelihood, fitted by a quadratic through sigma points one standard deviation from
+    /// the mean along each principal direction of the predicted posterior (and one point per
+    /// pair of directions for the cross terms), multiplies it; the product is Gaussian again
+    /// (a concave fit; a convex part of the fit is dropped, which leaves that direction to the
+    /// prior). The likelihood is scored at 1 + 2d + d(d − 1)/2 points: 10 for the outdoor
+    /// filter's d = 3 free directions, 3 for the indoor one's d = 1.
+    fn update(
+        &mut self,
+        ll: impl Fn(&WeightVector) -> Option<f64>,
+        n_weights: usize,
+        weight_sum: f64,
+        params: &FilterParams,
+    ) {
+        self.cov += &self.step;
+        let d = self.cov.nrows();
+        if d == 0 {
+            return;
+        }
+        let l = cholesky(&self.cov)
+            .unwrap_or_else(|| DMatrix::from_diagonal(&self.cov.map_diagonal(|v| v.max(0.0).sqrt())));
+        let h = SIGMA_SPACING;
+        let score = |u: &DVector<f64>| ll(&self.at(&(&l * u), n_weights, weight_sum, params));
+        let Some(l0) = score(&DVector::zeros(d)) else {
+            return;
+        };
+        let axis = |i: usize, s: f64| DVector::from_fn(d, |j, _| if j == i { s * h } else { 0.0 });
+        let plus: Vec<f64> = (0..d).map(|i| score(&axis(i, 1.0)).unwrap_or(l0)).collect();
+        let minus: Vec<f64> = (0..d).map(|i| score(&axis(i, -1.0)).unwrap_or(l0)).collect();
+        let g = DVector::from_fn(d, |i, _| (plus[i] - minus[i]) / (2.0 * h));
+        let mut hess =
+            DMatrix::from_fn(d, d, |i, j| if i == j { (plus[i] + minus[i] - 2.0 * l0) / (h * h) } else { 0.0 });
+        for i in 0..d {
+            for j in i + 1..d {
+                let both = score(&(axis(i, 1.0) + axis(j, 1.0))).unwrap_or(l0);
+                let c = (both - plus[i] - plus[j] + l0) / (h * h);
+                hess[(i, j)] = c;
+                hess[(j, i)] = c;
+            }
+        }
+        // In u (z = mean + L·u) the prior is N(0, I): the posterior precision is I − H.
+        let identity = DMatrix::<f64>::identity(d, d);
+        let precision = match (&identity - &hess).cholesky() {
+            Some(c) => c,
+            None => {
+                // Not positive definite: keep only the concave curvature along each direction.
+                let diag = DMatrix::from_fn(d, d, |i, j| if i == j { 1.0 + (-hess[(i, i)]).max(0.0) } else { 0.0 });
+                match diag.cholesky() {
+                    Some(c) => c,
+                    None => return,
+                }
+            }
+        };
+        let u = precision.solve(&g);
+        let dz = &l * &u;
+        let mean = self.at(&dz, n_weights, weight_sum, params);
+        if mean.iter().all(|v| v.is_finite()) {
+            let cov = &l * precision.inverse() * l.transpose();
+            self.cov = (&cov + cov.transpose()) * 0.5;
+            self.mean = mean;
+        }
+    }
+}
+
+/// Makes a weight vector feasible: negative weights 0, the rest scaled onto Σw = `weight_sum`,
+/// α within [−alpha_limit, alpha_max].
+fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &FilterParams) {
+    for v in x.iter_mut().take(n_weights) {
+        *v = v.max(0.0);
+    }
+    onto_simplex(&mut x[..n_weights], weight_sum);
+    x[ALPHA] = x[ALPHA].clamp(-params.alpha_limit, params.alpha_max.max(-params.alpha_limit));
+}
+
+/// The lower Cholesky factor of a symmetric matrix, or None unless it is positive definite.
+fn cholesky(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    a.clone().cholesky().map(|c| c.l())
 }
 
 impl WeightFilter {
@@ -291,33 +476,31 @@ impl WeightFilter {
     pub fn new(params: FilterParams, n_weights: usize, seed: u64) -> WeightFilter {
         let mut rng = Rng::new(seed);
         let weight_sum = n_weights as f64;
-        let n = params.particles.max(1);
-        let mut particles = Vec::with_capacity(n);
-        for i in 0..n {
-            let mut x = [0.0; 5];
-            if i == 0 {
-                // One particle starts at the empirical guess w = 1, α = 0.
-                x[..n_weights].fill(1.0);
-            } else {
-                // Symmetric Dirichlet(κ) on the simplex: normalised Gamma(κ) variates (κ = 1,
-                // exponentials, is uniform).
-                for v in x.iter_mut().take(n_weights) {
-                    *v = gamma(&mut rng, params.prior_kappa);
+        let posterior = match params.kind {
+            FilterKind::Gaussian => Posterior::Gaussian(Gaussian::new(&params, n_weights)),
+            FilterKind::Particles => {
+                let n = params.particles.max(1);
+                let mut particles = Vec::with_capacity(n);
+                for i in 0..n {
+                    let mut x = [0.0; 5];
+                    if i == 0 {
+                        // One particle starts at the empirical guess w = 1, α = 0.
+                        x[..n_weights].fill(1.0);
+                    } else {
+                        // Symmetric Dirichlet(κ) on the simplex: normalised Gamma(κ) variates
+                        // (κ = 1, exponentials, is uniform).
+                        for v in x.iter_mut().take(n_weights) {
+                            *v = gamma(&mut rng, params.prior_kappa);
+                        }
+                        onto_simplex(&mut x[..n_weights], weight_sum);
+                        x[ALPHA] = rng.range(-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
+                    }
+                    particles.push(x);
                 }
-                onto_simplex(&mut x[..n_weights], weight_sum);
-                x[ALPHA] = rng.range(-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
+                Posterior::Particles { particles, log_w: vec![0.0; n] }
             }
-            particles.push(x);
-        }
-        let mut f = WeightFilter {
-            params,
-            n_weights,
-            weight_sum,
-            particles,
-            log_w: vec![0.0; n],
-            rng,
-            last: Estimate::default(),
         };
+        let mut f = WeightFilter { params, n_weights, weight_sum, posterior, rng, last: Estimate::default() };
         f.last = f.estimate(false);
         f
     }
@@ -332,78 +515,7 @@ impl WeightFilter {
 
     /// Log-likelihood of the window's evidence under one weight vector.
     pub fn log_likelihood(&self, x: &WeightVector, ev: &Evidence) -> Option<f64> {
-        let nw = self.n_weights;
-        let w: [f32; 4] = std::array::from_fn(|l| if l < nw { SIGNS[l] * x[l] as f32 } else { 0.0 });
-        let alpha = x[ALPHA] as f32;
-        let mut parts: Vec<f64> = Vec::with_capacity(2);
-        if !ev.hits.is_empty() || !ev.beam_cells.is_empty() {
-            let d0 = self.params.d0_m as f32;
-            // M − α and ∇M of every hit for this particle, then their agreements in one
-            // batch (the same values as one `agreement` call per hit, summed in hit order).
-            let n_hits = ev.hits.len();
-            let (mut m, mut g, mut normals) =
-                (Vec::with_capacity(n_hits), Vec::with_capacity(n_hits), Vec::with_capacity(n_hits));
-            for h in &ev.hits {
-                let mut mh = -alpha;
-                let mut gh = [0.0f32; 2];
-                // Weights beyond `nw` are zero, so all four terms can be summed.
-                for ((wl, v), gl) in w.iter().zip(&h.values).zip(&h.grads) {
-                    mh += wl * v;
-                    gh[0] += wl * gl[0];
-                    gh[1] += wl * gl[1];
-                }
-                m.push(mh);
-                g.push(gh);
-                normals.push(h.normal);
-            }
-            let mut agreement = Vec::new();
-            super::normals::agreements(&m, &g, &normals, d0, &mut agreement);
-            let mut acc = 0.0f64;
-            for a in agreement {
-                acc += (a - 1.0) as f64;
-            }
-            // The beams' own verdicts: a consistent map is movable where a beam passed and
-            // obstacle just behind where it ended.
-            let tau = self.params.tau_comm as f32;
-            for (c, obstacle) in &ev.beam_cells {
-                let m: f32 = (0..4).map(|l| w[l] * c[l]).sum::<f32>() - alpha;
-                let t = libm::tanhf(m / tau) as f64;
-                acc += self.params.beam_weight * if *obstacle { t - 1.0 } else { -t - 1.0 };
-            }
-            let n = (ev.hits.len() + ev.beam_cells.len()).max(1) as f64;
-            let scale = if self.params.items > 0.0 { self.params.items / n } else { 1.0 };
-            parts.push(log_sigmoid(self.params.beta_lrs * acc * scale));
-        }
-        if !ev.links.is_empty() && nw == 4 {
-            let tau = self.params.tau_comm as f32;
-            let mut l_np = 0.0f64;
-            let mut n = 0usize;
-            for link in &ev.links {
-                let max = link
-                    .cells
-                    .iter()
-                    .map(|c| (0..4).map(|l| w[l] * c[l]).sum::<f32>())
-                    .fold(f32::NEG_INFINITY, f32::max);
-                if !max.is_finite() {
-                    continue;
-                }
-                let t = libm::tanhf((max - alpha) / tau) as f64;
-                l_np += if link.heard { -t } else { t };
-                n += 1;
-            }
-            if n > 0 {
-                let scale = if self.params.items > 0.0 { self.params.items / n as f64 } else { 1.0 };
-                parts.push(log_sigmoid(self.params.beta_comm * (l_np - n as f64) * scale));
-            }
-        }
-        match (parts.len(), self.params.combine) {
-            (0, _) => None,
-            (_, Combine::Product) => Some(parts.iter().sum()),
-            (_, Combine::Average) => {
-                let m = parts.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                Some(m + libm::log(parts.iter().map(|p| libm::exp(p - m)).sum::<f64>() / parts.len() as f64))
-            }
-        }
+        log_likelihood(&self.params, self.n_weights, x, ev)
     }
 
     /// One step of Eq. 5/6 with window k's evidence; returns the new estimate.
@@ -412,48 +524,63 @@ impl WeightFilter {
             self.last = Estimate { updated: false, ..self.last };
             return self.last;
         }
-        // Transition: a Gaussian random walk, projected back onto the simplex and α's range.
-        let (nw, sum, p) = (self.n_weights, self.weight_sum, self.params);
-        for x in &mut self.particles {
-            for v in x.iter_mut().take(nw) {
-                *v = (*v + self.rng.gaussian(0.0, p.step_w)).abs();
+        let (params, nw, sum) = (self.params, self.n_weights, self.weight_sum);
+        let ll = |x: &WeightVector| log_likelihood(&params, nw, x, ev);
+        match &mut self.posterior {
+            Posterior::Particles { particles, log_w } => {
+                // Transition: a Gaussian random walk, projected back onto the simplex and α's
+                // range.
+                for x in particles.iter_mut() {
+                    for v in x.iter_mut().take(nw) {
+                        *v = (*v + self.rng.gaussian(0.0, params.step_w)).abs();
+                    }
+                    onto_simplex(&mut x[..nw], sum);
+                    x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, params.step_alpha))
+                        .clamp(-params.alpha_limit, params.alpha_max);
+                }
+                for (x, lw) in particles.iter().zip(log_w.iter_mut()) {
+                    if let Some(l) = ll(x) {
+                        *lw += l;
+                    }
+                }
+                let max = log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                for v in log_w.iter_mut() {
+                    *v -= max;
+                }
             }
-            onto_simplex(&mut x[..nw], sum);
-            x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, p.step_alpha)).clamp(-p.alpha_limit, p.alpha_max);
-        }
-        for i in 0..self.particles.len() {
-            if let Some(ll) = self.log_likelihood(&self.particles[i], ev) {
-                self.log_w[i] += ll;
-            }
-        }
-        let max = self.log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        for v in &mut self.log_w {
-            *v -= max;
+            Posterior::Gaussian(g) => g.update(ll, nw, sum, &params),
         }
         let est = self.estimate(true);
-        if est.ess < 0.5 * self.particles.len() as f64 {
-            self.resample();
+        if let Posterior::Particles { particles, log_w } = &mut self.posterior
+            && est.ess < 0.5 * particles.len() as f64
+        {
+            resample(particles, log_w, &mut self.rng);
         }
         self.last = est;
         est
     }
 
-    fn normalised_weights(&self) -> Vec<f64> {
-        let w: Vec<f64> = self.log_w.iter().map(|&l| libm::exp(l)).collect();
-        let s: f64 = w.iter().sum();
-        w.into_iter().map(|v| v / s).collect()
+    fn estimate(&self, updated: bool) -> Estimate {
+        match &self.posterior {
+            Posterior::Particles { particles, log_w } => self.particle_estimate(particles, log_w, updated),
+            Posterior::Gaussian(g) => {
+                let full = &g.basis * &g.cov * g.basis.transpose();
+                let std = std::array::from_fn(|i| full[(i, i)].max(0.0).sqrt());
+                Estimate { map: g.mean, mean: g.mean, std, ess: 0.0, updated }
+            }
+        }
     }
 
-    fn estimate(&self, updated: bool) -> Estimate {
-        let w = self.normalised_weights();
+    fn particle_estimate(&self, particles: &[WeightVector], log_w: &[f64], updated: bool) -> Estimate {
+        let w = normalised_weights(log_w);
         let mut mean = [0.0; 5];
-        for (x, &wi) in self.particles.iter().zip(&w) {
+        for (x, &wi) in particles.iter().zip(&w) {
             for d in 0..5 {
                 mean[d] += wi * x[d];
             }
         }
         let mut std = [0.0; 5];
-        for (x, &wi) in self.particles.iter().zip(&w) {
+        for (x, &wi) in particles.iter().zip(&w) {
             for d in 0..5 {
                 std[d] += wi * (x[d] - mean[d]).powi(2);
             }
@@ -468,14 +595,14 @@ impl WeightFilter {
         // Highest posterior density among the particles: a kernel density estimate with
         // Silverman's bandwidth per dimension (never below the random-walk step), so that the
         // estimate follows the bulk of the posterior rather than its heaviest single particle.
-        let silverman = 1.06 * (self.particles.len() as f64).powf(-0.2);
+        let silverman = 1.06 * (particles.len() as f64).powf(-0.2);
         let steps =
             [self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_alpha];
         let h: [f64; 5] = std::array::from_fn(|d| (silverman * std[d]).max(steps[d]));
         let mut best = (f64::NEG_INFINITY, 0usize);
-        for (i, xi) in self.particles.iter().enumerate() {
+        for (i, xi) in particles.iter().enumerate() {
             let mut dens = 0.0;
-            for (xj, &wj) in self.particles.iter().zip(&w) {
+            for (xj, &wj) in particles.iter().zip(&w) {
                 let mut q = 0.0;
                 for d in 0..5 {
                     if d < self.n_weights || d == ALPHA {
@@ -488,29 +615,107 @@ impl WeightFilter {
                 best = (dens, i);
             }
         }
-        Estimate { map: self.particles[best.1], mean, std, ess, updated }
+        Estimate { map: particles[best.1], mean, std, ess, updated }
     }
+}
 
-    /// Systematic resampling.
-    fn resample(&mut self) {
-        let w = self.normalised_weights();
-        let n = self.particles.len();
-        let step = 1.0 / n as f64;
-        let mut u = self.rng.uniform() * step;
-        let mut c = w[0];
-        let mut i = 0;
-        let mut out = Vec::with_capacity(n);
-        for _ in 0..n {
-            while u > c && i + 1 < n {
-                i += 1;
-                c += w[i];
+/// Log-likelihood of the window's evidence under one weight vector.
+fn log_likelihood(params: &FilterParams, nw: usize, x: &WeightVector, ev: &Evidence) -> Option<f64> {
+    let w: [f32; 4] = std::array::from_fn(|l| if l < nw { SIGNS[l] * x[l] as f32 } else { 0.0 });
+    let alpha = x[ALPHA] as f32;
+    let mut parts: Vec<f64> = Vec::with_capacity(2);
+    if !ev.hits.is_empty() || !ev.beam_cells.is_empty() {
+        let d0 = params.d0_m as f32;
+        // M − α and ∇M of every hit for this particle, then their agreements in one
+        // batch (the same values as one `agreement` call per hit, summed in hit order).
+        let n_hits = ev.hits.len();
+        let (mut m, mut g, mut normals) =
+            (Vec::with_capacity(n_hits), Vec::with_capacity(n_hits), Vec::with_capacity(n_hits));
+        for h in &ev.hits {
+            let mut mh = -alpha;
+            let mut gh = [0.0f32; 2];
+            // Weights beyond `nw` are zero, so all four terms can be summed.
+            for ((wl, v), gl) in w.iter().zip(&h.values).zip(&h.grads) {
+                mh += wl * v;
+                gh[0] += wl * gl[0];
+                gh[1] += wl * gl[1];
             }
-            out.push(self.particles[i]);
-            u += step;
+            m.push(mh);
+            g.push(gh);
+            normals.push(h.normal);
         }
-        self.particles = out;
-        self.log_w.iter_mut().for_each(|v| *v = 0.0);
+        let mut agreement = Vec::new();
+        super::normals::agreements(&m, &g, &normals, d0, &mut agreement);
+        let mut acc = 0.0f64;
+        for a in agreement {
+            acc += (a - 1.0) as f64;
+        }
+        // The beams' own verdicts: a consistent map is movable where a beam passed and
+        // obstacle just behind where it ended.
+        let tau = params.tau_comm as f32;
+        for (c, obstacle) in &ev.beam_cells {
+            let m: f32 = (0..4).map(|l| w[l] * c[l]).sum::<f32>() - alpha;
+            let t = libm::tanhf(m / tau) as f64;
+            acc += params.beam_weight * if *obstacle { t - 1.0 } else { -t - 1.0 };
+        }
+        let n = (ev.hits.len() + ev.beam_cells.len()).max(1) as f64;
+        let scale = if params.items > 0.0 { params.items / n } else { 1.0 };
+        parts.push(log_sigmoid(params.beta_lrs * acc * scale));
     }
+    if !ev.links.is_empty() && nw == 4 {
+        let tau = params.tau_comm as f32;
+        let mut l_np = 0.0f64;
+        let mut n = 0usize;
+        for link in &ev.links {
+            let max =
+                link.cells.iter().map(|c| (0..4).map(|l| w[l] * c[l]).sum::<f32>()).fold(f32::NEG_INFINITY, f32::max);
+            if !max.is_finite() {
+                continue;
+            }
+            let t = libm::tanhf((max - alpha) / tau) as f64;
+            l_np += if link.heard { -t } else { t };
+            n += 1;
+        }
+        if n > 0 {
+            let scale = if params.items > 0.0 { params.items / n as f64 } else { 1.0 };
+            parts.push(log_sigmoid(params.beta_comm * (l_np - n as f64) * scale));
+        }
+    }
+    match (parts.len(), params.combine) {
+        (0, _) => None,
+        (_, Combine::Product) => Some(parts.iter().sum()),
+        (_, Combine::Average) => {
+            let m = parts.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            Some(m + libm::log(parts.iter().map(|p| libm::exp(p - m)).sum::<f64>() / parts.len() as f64))
+        }
+    }
+}
+
+fn normalised_weights(log_w: &[f64]) -> Vec<f64> {
+    let w: Vec<f64> = log_w.iter().map(|&l| libm::exp(l)).collect();
+    let s: f64 = w.iter().sum();
+    w.into_iter().map(|v| v / s).collect()
+}
+
+/// Systematic resampling.
+fn resample(particles: &mut Vec<WeightVector>, log_w: &mut [f64], rng: &mut Rng) {
+    let w = normalised_weights(log_w);
+    let n = particles.len();
+    let step = 1.0 / n as f64;
+    let mut u = rng.uniform() * step;
+    let mut c = w[0];
+    let mut i = 0;
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        while u > c && i + 1 < n {
+            i += 1;
+            c += w[i];
+        }
+        out.push(particles[i]);
+        u += step;
+    }
+    *particles = out;
+    log_w.iter_mut().for_each(|v| *v = 0.0);
 }
 
 #[cfg(test)]
@@ -549,12 +754,17 @@ mod tests {
         // Extreme κ (which `EngineConfig::set` refuses, but a struct literal can hold) are
         // clamped: no hang, no NaN, every particle on Σw = 4.
         for kappa in [0.0, 1e-9, 0.05, 1.0, 20.0, 1e6, 1e308, f64::INFINITY, f64::NAN, -3.0] {
-            let f = WeightFilter::new(FilterParams { prior_kappa: kappa, ..FilterParams::default() }, 4, 3);
-            for x in &f.particles {
-                let s: f64 = x[..4].iter().sum();
-                assert!(x.iter().all(|v| v.is_finite()) && (s - 4.0).abs() < 1e-9, "κ {kappa}: {x:?}");
+            for kind in [FilterKind::Particles, FilterKind::Gaussian] {
+                let f = WeightFilter::new(FilterParams { prior_kappa: kappa, kind, ..FilterParams::default() }, 4, 3);
+                if let Posterior::Particles { particles, .. } = &f.posterior {
+                    for x in particles {
+                        let s: f64 = x[..4].iter().sum();
+                        assert!(x.iter().all(|v| v.is_finite()) && (s - 4.0).abs() < 1e-9, "κ {kappa}: {x:?}");
+                    }
+                }
+                let est = f.last();
+                assert!(est.map.iter().chain(&est.std).all(|v| v.is_finite()), "κ {kappa}, {kind:?}");
             }
-            assert!(f.last().map.iter().all(|v| v.is_finite()), "κ {kappa}");
         }
         // Gamma(κ) has mean κ: a large sample at κ = 20 and κ = 0.5 (the boosted branch).
         let mut rng = Rng::new(9);
@@ -572,5 +782,66 @@ mod tests {
         let after = f.update(&Evidence::default());
         assert!(!after.updated);
         assert_eq!(before.map, after.map);
+    }
+
+    #[test]
+    fn the_gaussian_prior_has_the_spread_of_the_dirichlet() {
+        // Dirichlet(20) on Σw = 4: Var(w_l) = 4 · ¾ / 81, a standard deviation of 0.192.
+        let f = WeightFilter::new(FilterParams { kind: FilterKind::Gaussian, ..FilterParams::default() }, 4, 1);
+        let est = f.last();
+        assert_eq!(est.map, [1.0, 1.0, 1.0, 1.0, 0.0]);
+        for l in 0..4 {
+            assert!((est.std[l] - (3.0f64 / 81.0).sqrt()).abs() < 1e-12, "{:?}", est.std);
+        }
+        assert_eq!(est.std[ALPHA], 0.0);
+    }
+
+    #[test]
+    fn a_gaussian_likelihood_gives_the_exact_gaussian_posterior() {
+        // For a log-likelihood that is quadratic in the weights, the sigma-point fit is exact and
+        // the update must be the product of two Gaussians: in the free coordinates z, with prior
+        // N(m, P) (after the step) and likelihood N(c, R), the posterior precision is
+        // P⁻¹ + R⁻¹ and its mean (P⁻¹ + R⁻¹)⁻¹ (P⁻¹ m + R⁻¹ c).
+        let params = FilterParams { kind: FilterKind::Gaussian, ..FilterParams::default() };
+        let mut g = Gaussian::new(&params, 4);
+        let b = g.basis.clone();
+        // A likelihood centred off the prior, correlated, in z.
+        let c = DVector::from_vec(vec![0.15, -0.1, 0.05]);
+        let r_inv = DMatrix::from_row_slice(3, 3, &[30.0, 8.0, -4.0, 8.0, 20.0, 2.0, -4.0, 2.0, 45.0]);
+        let mean0 = DVector::from_vec(vec![1.0, 1.0, 1.0, 1.0, 0.0]);
+        let ll = |x: &WeightVector| {
+            let z = b.transpose() * (DVector::from_column_slice(x) - &mean0);
+            let d = z - &c;
+            Some(-0.5 * (d.transpose() * &r_inv * &d)[(0, 0)])
+        };
+        let p = &g.cov + &g.step;
+        let p_inv = p.clone().try_inverse().unwrap();
+        let post_cov = (&p_inv + &r_inv).try_inverse().unwrap();
+        let post_z = &post_cov * (&r_inv * &c);
+        g.update(ll, 4, 4.0, &params);
+        let z = b.transpose() * (DVector::from_column_slice(&g.mean) - &mean0);
+        assert!((z - post_z).amax() < 1e-9);
+        assert!((&g.cov - post_cov).amax() < 1e-9);
+        // The mean stays on the simplex.
+        assert!((g.mean[..4].iter().sum::<f64>() - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_convex_likelihood_leaves_that_direction_to_the_prior() {
+        // A saddle: concave along z₀, convex along z₁. The convex curvature is dropped, so the
+        // update neither narrows nor blows up the posterior along z₁.
+        let params = FilterParams { kind: FilterKind::Gaussian, ..FilterParams::default() };
+        let mut g = Gaussian::new(&params, 4);
+        let b = g.basis.clone();
+        let mean0 = DVector::from_vec(vec![1.0, 1.0, 1.0, 1.0, 0.0]);
+        let ll = |x: &WeightVector| {
+            let z = b.transpose() * (DVector::from_column_slice(x) - &mean0);
+            Some(-20.0 * z[0] * z[0] + 20.0 * z[1] * z[1])
+        };
+        let before = &g.cov + &g.step;
+        g.update(ll, 4, 4.0, &params);
+        assert!(g.cov[(0, 0)] < 0.5 * before[(0, 0)]);
+        assert!((g.cov[(1, 1)] - before[(1, 1)]).abs() < 1e-12 && (g.cov[(2, 2)] - before[(2, 2)]).abs() < 1e-12);
+        assert!(g.mean.iter().all(|v| v.is_finite()));
     }
 }
