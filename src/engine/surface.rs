@@ -97,46 +97,87 @@ const MAX_STEPS: f64 = 16.0;
 /// Hits scored between two looks at `give_up`.
 const HITS_PER_LOOK: usize = 8;
 
-/// The sum of the agreements of the scan's normals posed at (xy + shift, turned) with `field`
-/// (M − α over the grid), in hit order (hits outside the grid add nothing). After every
-/// [`HITS_PER_LOOK`] hits `give_up(sum so far, hits left)` may end the sum early: then None. The
-/// agreements are evaluated in batches of that size, the same values as one `agreement` call
-/// per hit.
-#[allow(clippy::too_many_arguments)]
+/// A scan's hits turned by one angle: their offsets from the scanner and their normals, as
+/// [`agreement_sum`] poses them. A search visits each turn at many shifts; turning the hits once
+/// per turn gives the same bits as turning them at every pose.
+#[derive(Clone, Debug)]
+struct Turned {
+    turn: f64,
+    rel: Vec<[f64; 2]>,
+    normal: Vec<[f32; 2]>,
+}
+
+impl Turned {
+    fn new(hits: &[HitNormal], turn: f64) -> Turned {
+        let (c, s) = (libm::cos(turn), libm::sin(turn));
+        Turned {
+            turn,
+            rel: hits.iter().map(|h| [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]]).collect(),
+            normal: hits
+                .iter()
+                .map(|h| [(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32])
+                .collect(),
+        }
+    }
+}
+
+/// One set of hits turned by every angle a search asks for, each turned once.
+struct TurnCache<'a> {
+    hits: &'a [HitNormal],
+    turned: Vec<Turned>,
+}
+
+impl<'a> TurnCache<'a> {
+    fn new(hits: &'a [HitNormal]) -> TurnCache<'a> {
+        TurnCache { hits, turned: Vec::new() }
+    }
+
+    fn get(&mut self, turn: f64) -> &Turned {
+        let i = match self.turned.iter().position(|t| t.turn.to_bits() == turn.to_bits()) {
+            Some(i) => i,
+            None => {
+                self.turned.push(Turned::new(self.hits, turn));
+                self.turned.len() - 1
+            }
+        };
+        &self.turned[i]
+    }
+}
+
+/// The sum of the agreements of the turned hits posed from `origin` (the scanner's position,
+/// shift included) with `field` (M − α over the grid), in hit order (hits outside the grid add nothing). After every [`HITS_PER_LOOK`]
+/// hits `give_up(sum so far, hits left)` may end the sum early: then None. The agreements are
+/// evaluated in batches of that size, the same values as one `agreement` call per hit.
 fn agreement_sum(
     grid: &GridSpec,
     field: &[f32],
-    normals: &[HitNormal],
-    xy: [f64; 2],
-    shift: [f64; 2],
-    turn: f64,
+    hits: &Turned,
+    origin: [f64; 2],
     d0_m: f32,
     scratch: &mut PoseScratch,
     mut give_up: impl FnMut(f32, usize) -> bool,
 ) -> Option<f32> {
-    let (c, s) = (libm::cos(turn), libm::sin(turn));
     let PoseScratch { m, g, n, agreement, scored } = scratch;
     let mut acc = 0.0f32;
-    let mut left = normals.len();
-    for chunk in normals.chunks(HITS_PER_LOOK) {
+    let mut left = hits.rel.len();
+    for (rels, normals) in hits.rel.chunks(HITS_PER_LOOK).zip(hits.normal.chunks(HITS_PER_LOOK)) {
         m.clear();
         g.clear();
         n.clear();
-        for h in chunk {
-            let r = [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]];
-            let p = [xy[0] + shift[0] + r[0], xy[1] + shift[1] + r[1]];
+        for (r, normal) in rels.iter().zip(normals) {
+            let p = [origin[0] + r[0], origin[1] + r[1]];
             if let Some((mh, gh)) = sample_field(grid, field, p) {
                 m.push(mh);
                 g.push(gh);
-                n.push([(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32]);
+                n.push(*normal);
             }
         }
         agreements(m, g, n, d0_m, agreement);
         for &a in agreement.iter() {
             acc += a;
         }
-        left -= chunk.len();
-        *scored += chunk.len();
+        left -= rels.len();
+        *scored += rels.len();
         if left > 0 && give_up(acc, left) {
             return None;
         }
@@ -194,6 +235,7 @@ fn search(
     // The coarse pass scores every second normal (half the work); the fine pass and the
     // verdict use them all.
     let sparse: Vec<HitNormal> = normals.iter().step_by(2).copied().collect();
+    let (mut coarse_hits, mut fine_hits) = (TurnCache::new(&sparse), TurnCache::new(normals));
     let mut scratch = PoseScratch::default();
     // Log posterior of a pose, β·n·(a − 1) plus the log error densities, and its mean agreement
     // a; or, when the pose cannot reach `floor`, Err(an upper bound of its log posterior). Every
@@ -203,15 +245,17 @@ fn search(
     // exact score and a pose given up on could not have reached the floor. Without a positive
     // β the bound does not hold, and nothing is given up.
     let prunes = prunes && params.beta > 0.0;
-    let mut score_with = |hits: &[HitNormal], shift: [f64; 2], turn: f64, floor: f64| -> Result<(f64, f64), f64> {
-        let n = hits.len() as f64;
+    let mut score_with = |hits: &Turned, shift: [f64; 2], floor: f64| -> Result<(f64, f64), f64> {
+        let (n, turn) = (hits.rel.len() as f64, hits.turn);
         let log_prior = -(shift[0] * shift[0] + shift[1] * shift[1]) / (2.0 * sigma * sigma)
             - (turn * turn) / (2.0 * params.heading_sigma_rad * params.heading_sigma_rad);
         let score = |a: f64| params.beta * n * (a - 1.0) + log_prior;
         // Each of the n f32 additions rounds by at most half an ulp of a sum no larger than n.
         let slack = 1e-3 + n * n * 1.2e-7;
         let mut bound = f64::NAN;
-        let acc = agreement_sum(grid, field, hits, xy, shift, turn, d0, &mut scratch, |acc, left| {
+        // A hit lies at (xy + shift) + r.
+        let origin = [xy[0] + shift[0], xy[1] + shift[1]];
+        let acc = agreement_sum(grid, field, hits, origin, d0, &mut scratch, |acc, left| {
             let most = acc as f64 + left as f64 * (1.0 + 1e-4) + slack;
             bound = score(most / n);
             prunes && bound < floor
@@ -233,11 +277,11 @@ fn search(
     };
     // Each coarse pose with its log posterior, or the bound below the best so far that ended it.
     let mut coarse: Vec<([f64; 2], f64, Result<f64, f64>)> = Vec::new();
-    let mut centre = ([0.0, 0.0], 0.0, exact(score_with(&sparse, [0.0, 0.0], 0.0, f64::NEG_INFINITY)));
+    let mut centre = ([0.0, 0.0], 0.0, exact(score_with(coarse_hits.get(0.0), [0.0, 0.0], f64::NEG_INFINITY)));
     for &dx in &steps(max_shift, coarse_step) {
         for &dy in &steps(max_shift, coarse_step) {
             for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
-                let s = score_with(&sparse, [dx, dy], dt, centre.2.0);
+                let s = score_with(coarse_hits.get(dt), [dx, dy], centre.2.0);
                 coarse.push(([dx, dy], dt, s.map(|s| s.0)));
                 if let Ok(s) = s
                     && s.0 > centre.2.0
@@ -248,13 +292,13 @@ fn search(
         }
     }
     let (fine, fine_turn) = (coarse_step / 4.0, params.coarse_turn_rad / 3.0);
-    let mut best = (centre.0, centre.1, exact(score_with(normals, centre.0, centre.1, f64::NEG_INFINITY)));
+    let mut best = (centre.0, centre.1, exact(score_with(fine_hits.get(centre.1), centre.0, f64::NEG_INFINITY)));
     for i in -2..=2 {
         for j in -2..=2 {
             for t in -1..=1 {
                 let shift = [centre.0[0] + i as f64 * fine, centre.0[1] + j as f64 * fine];
                 let turn = centre.1 + t as f64 * fine_turn;
-                if let Ok(s) = score_with(normals, shift, turn, best.2.0)
+                if let Ok(s) = score_with(fine_hits.get(turn), shift, best.2.0)
                     && s.0 > best.2.0
                 {
                     best = (shift, turn, s);
@@ -276,11 +320,13 @@ fn search(
         .filter(|(s, _, _)| far(s))
         .filter_map(|&(s, t, v)| match v {
             Ok(v) => Some((s, t, v)),
-            Err(bound) if bound >= strongest => score_with(&sparse, s, t, f64::NEG_INFINITY).ok().map(|v| (s, t, v.0)),
+            Err(bound) if bound >= strongest => {
+                score_with(coarse_hits.get(t), s, f64::NEG_INFINITY).ok().map(|v| (s, t, v.0))
+            }
             Err(_) => None,
         })
         .max_by(|a, b| a.2.total_cmp(&b.2))
-        .map_or(f64::NEG_INFINITY, |(s, t, _)| exact(score_with(normals, s, t, f64::NEG_INFINITY)).0);
+        .map_or(f64::NEG_INFINITY, |(s, t, _)| exact(score_with(fine_hits.get(t), s, f64::NEG_INFINITY)).0);
     let margin = log_post - rival;
     let placed = (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement));
     (placed, [log_post, rival], scratch.scored)
