@@ -107,7 +107,7 @@ pub struct FilterParams {
     /// Concentration κ of the symmetric Dirichlet prior the particles start from: 1 is uniform
     /// on the simplex, larger κ gathers them around w = 1 each (the empirical weights).
     pub prior_kappa: f64,
-    /// What the filter reports as W^k.
+    /// What the particle filter reports as W^k (the Gaussian reports its mean, also its mode).
     pub point: Point,
 }
 
