@@ -326,7 +326,7 @@ fn reference(c: &mut Criterion) {
         ])
     };
     row("ingest, labels (empirical: label counts; reference: kernels spread into f64 layers)", labels.0, labels.1);
-    row("ingest, weights (adaptive: particle filter; reference: brute force)", weights.0, weights.1);
+    row("ingest, weights (adaptive: Gaussian filter; reference: brute force)", weights.0, weights.1);
     row("the state at a window (snapshot; reference: replay from window 0)", snap, replay);
     let per_window_mb = 6.0 * adaptive.grid.len() as f64 * 8.0 / 1e6;
     println!(

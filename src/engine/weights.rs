@@ -446,12 +446,12 @@ impl Gaussian {
             }
         };
         let u = precision.solve(&g);
-        let dz = &l * &u;
-        let mean = self.at(&dz, n_weights, weight_sum, params);
-        if mean.iter().all(|v| v.is_finite()) {
-            let cov = &l * precision.inverse() * l.transpose();
+        let cov = &l * precision.inverse() * l.transpose();
+        // A likelihood that is not finite somewhere (which no evidence should give) leaves the
+        // predicted posterior as it is.
+        if u.iter().chain(cov.iter()).all(|v| v.is_finite()) {
+            self.mean = self.at(&(&l * &u), n_weights, weight_sum, params);
             self.cov = (&cov + cov.transpose()) * 0.5;
-            self.mean = mean;
         }
     }
 }
@@ -843,5 +843,17 @@ mod tests {
         assert!(g.cov[(0, 0)] < 0.5 * before[(0, 0)]);
         assert!((g.cov[(1, 1)] - before[(1, 1)]).abs() < 1e-12 && (g.cov[(2, 2)] - before[(2, 2)]).abs() < 1e-12);
         assert!(g.mean.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn a_likelihood_that_is_not_finite_leaves_the_prediction() {
+        let params = FilterParams { kind: FilterKind::Gaussian, ..FilterParams::default() };
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut g = Gaussian::new(&params, 4);
+            let before = (g.mean, &g.cov + &g.step);
+            g.update(|x: &WeightVector| Some(if x[0] > 1.0 { bad } else { -x[1] }), 4, 4.0, &params);
+            assert_eq!(g.mean, before.0, "{bad}");
+            assert_eq!(g.cov, before.1, "{bad}");
+        }
     }
 }
