@@ -5,7 +5,7 @@
 //! P(L^k, C^k, P^k | W^k). Two ways of carrying it ([`FilterKind`]):
 //! - `Gaussian` (the default): a Gaussian on the simplex. The random walk adds its covariance;
 //!   the window's log-likelihood is scored at sigma points a standard deviation from the mean
-//!   along the posterior's principal directions, fitted by a quadratic there, and the product
+//!   along the columns of its covariance's Cholesky factor, fitted by a quadratic, and the product
 //!   of the two is the new Gaussian. 10 likelihood evaluations a window outdoors and 3 indoors,
 //!   against 128 and 64 particles, and nothing random. Its estimate is the mean, its spread the
 //!   standard deviation along each weight.
@@ -377,12 +377,7 @@ impl Gaussian {
             step: DMatrix::from_diagonal(&DVector::from_vec(step)),
         }
     }
-}
 
-/// Spacing of the sigma points, in standard deviations of the predicted posterior.
-const SIGMA_SPACING: f64 = 1.0;
-
-impl Gaussian {
     /// The weights at z = `dz` from the mean, made feasible: no negative weight, on the simplex,
     /// α in its range.
     fn at(&self, dz: &DVector<f64>, n_weights: usize, weight_sum: f64, params: &FilterParams) -> WeightVector {
@@ -394,8 +389,8 @@ impl Gaussian {
 
     /// Eq. 5/6 with a Gaussian posterior: the random-walk step widens it; the window's
     /// log-likelihood, fitted by a quadratic through sigma points one standard deviation from
-    /// the mean along each principal direction of the predicted posterior (and one point per
-    /// pair of directions for the cross terms), multiplies it; the product is Gaussian again
+    /// the mean along each column of the predicted covariance's Cholesky factor (and one point
+    /// per pair of columns for the cross terms), multiplies it; the product is Gaussian again
     /// (a concave fit; a convex part of the fit is dropped, which leaves that direction to the
     /// prior). The likelihood is scored at 1 + 2d + d(d − 1)/2 points: 10 for the outdoor
     /// filter's d = 3 free directions, 3 for the indoor one's d = 1.
@@ -465,6 +460,9 @@ fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &Fi
     onto_simplex(&mut x[..n_weights], weight_sum);
     x[ALPHA] = x[ALPHA].clamp(-params.alpha_limit, params.alpha_max.max(-params.alpha_limit));
 }
+
+/// Spacing of the sigma points, in standard deviations of the predicted posterior.
+const SIGMA_SPACING: f64 = 1.0;
 
 /// The lower Cholesky factor of a symmetric matrix, or None unless it is positive definite.
 fn cholesky(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
