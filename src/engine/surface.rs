@@ -145,9 +145,10 @@ impl<'a> TurnCache<'a> {
 }
 
 /// The sum of the agreements of the turned hits posed from `origin` (the scanner's position,
-/// shift included) with `field` (M − α over the grid), in hit order (hits outside the grid add nothing). After every [`HITS_PER_LOOK`]
-/// hits `give_up(sum so far, hits left)` may end the sum early: then None. The agreements are
-/// evaluated in batches of that size, the same values as one `agreement` call per hit.
+/// shift included) with `field` (M − α over the grid), in hit order (hits outside the grid add
+/// nothing). After every [`HITS_PER_LOOK`] hits `give_up(sum so far, hits left)` may end the
+/// sum early: then None. The agreements are evaluated in batches of that size, the same values
+/// as one `agreement` call per hit.
 fn agreement_sum(
     grid: &GridSpec,
     field: &[f32],
