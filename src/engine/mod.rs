@@ -104,8 +104,18 @@ impl EngineConfig {
             "filter.particles" => f.particles = num()? as usize,
             "filter.step_w" => f.step_w = num()?,
             "filter.step_alpha" => f.step_alpha = num()?,
-            "filter.alpha_limit" => f.alpha_limit = num()?,
-            "filter.alpha_max" => f.alpha_max = num()?,
+            "filter.alpha_limit" => {
+                f.alpha_limit = num()?;
+                if !(f.alpha_limit.is_finite() && f.alpha_limit >= 0.0) {
+                    return Err(format!("{key}: expected a finite number of at least 0, got {value:?}"));
+                }
+            }
+            "filter.alpha_max" => {
+                f.alpha_max = num()?;
+                if !f.alpha_max.is_finite() {
+                    return Err(format!("{key}: expected a finite number, got {value:?}"));
+                }
+            }
             "filter.beta_lrs" => f.beta_lrs = num()?,
             "filter.beta_comm" => f.beta_comm = num()?,
             "filter.tau_comm" => f.tau_comm = num()?,

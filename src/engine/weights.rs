@@ -345,7 +345,8 @@ impl Gaussian {
         };
         let n = n_weights as f64;
         let (alpha_lo, alpha_hi) = (-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
-        let alpha_free = params.alpha_max > -params.alpha_limit;
+        let (lo, hi) = alpha_range(params);
+        let alpha_free = hi > lo;
         // Helmert directions: (1, …, 1, −k, 0, …) / √(k(k + 1)), k = 1..n−1, then α's axis.
         let mut columns: Vec<[f64; 5]> = (1..n_weights)
             .map(|k| {
@@ -451,6 +452,15 @@ impl Gaussian {
     }
 }
 
+/// The range α is kept in, [−alpha_limit, alpha_max], made a range whatever the parameters hold
+/// (`EngineConfig::set` refuses a negative or non-finite limit): a limit that is not a
+/// non-negative number counts as 0, and an upper end below the lower one (or NaN) as the lower.
+fn alpha_range(params: &FilterParams) -> (f64, f64) {
+    let lo = if params.alpha_limit >= 0.0 { -params.alpha_limit } else { 0.0 };
+    let hi = if params.alpha_max >= lo { params.alpha_max } else { lo };
+    (lo, hi)
+}
+
 /// Makes a weight vector feasible: negative weights 0, the rest scaled onto Σw = `weight_sum`,
 /// α within [−alpha_limit, alpha_max].
 fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &FilterParams) {
@@ -458,7 +468,8 @@ fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &Fi
         *v = v.max(0.0);
     }
     onto_simplex(&mut x[..n_weights], weight_sum);
-    x[ALPHA] = x[ALPHA].clamp(-params.alpha_limit, params.alpha_max.max(-params.alpha_limit));
+    let (lo, hi) = alpha_range(params);
+    x[ALPHA] = x[ALPHA].clamp(lo, hi);
 }
 
 /// Spacing of the sigma points, in standard deviations of the predicted posterior.
@@ -533,8 +544,8 @@ impl WeightFilter {
                         *v = (*v + self.rng.gaussian(0.0, params.step_w)).abs();
                     }
                     onto_simplex(&mut x[..nw], sum);
-                    x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, params.step_alpha))
-                        .clamp(-params.alpha_limit, params.alpha_max);
+                    let (lo, hi) = alpha_range(&params);
+                    x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, params.step_alpha)).clamp(lo, hi);
                 }
                 for (x, lw) in particles.iter().zip(log_w.iter_mut()) {
                     if let Some(l) = ll(x) {
@@ -852,6 +863,25 @@ mod tests {
             g.update(|x: &WeightVector| Some(if x[0] > 1.0 { bad } else { -x[1] }), 4, 4.0, &params);
             assert_eq!(g.mean, before.0, "{bad}");
             assert_eq!(g.cov, before.1, "{bad}");
+        }
+    }
+
+    #[test]
+    fn any_alpha_range_in_the_parameters_runs_without_a_panic() {
+        // `EngineConfig::set` refuses these, but a struct literal can hold them: α is kept in a
+        // range whatever they are, for both kinds of filter.
+        let hit = HitEvidence { values: [1.0, 0.5, 0.2, 0.1], grads: [[0.3, 0.1]; 4], normal: [-1.0, 0.0] };
+        let ev = Evidence { hits: vec![hit; 12], ..Evidence::default() };
+        for (limit, max) in [(f64::NAN, 0.0), (-3.0, 0.0), (0.0, -1.0), (0.5, f64::NAN), (f64::INFINITY, 0.0)] {
+            for kind in [FilterKind::Particles, FilterKind::Gaussian] {
+                let params = FilterParams { alpha_limit: limit, alpha_max: max, kind, ..FilterParams::default() };
+                let mut f = WeightFilter::new(params, 4, 2);
+                for _ in 0..3 {
+                    f.update(&ev);
+                }
+                let (lo, hi) = alpha_range(&params);
+                assert!(lo <= hi, "{limit} {max}");
+            }
         }
     }
 }
