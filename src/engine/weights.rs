@@ -256,10 +256,15 @@ impl Estimate {
 /// prior is a point and Marsaglia–Tsang's constants lose their meaning.
 pub const PRIOR_KAPPA_RANGE: (f64, f64) = (0.05, 1e6);
 
+/// κ within [`PRIOR_KAPPA_RANGE`], NaN counting as 1 (uniform).
+fn prior_kappa(kappa: f64) -> f64 {
+    if kappa.is_nan() { 1.0 } else { kappa.clamp(PRIOR_KAPPA_RANGE.0, PRIOR_KAPPA_RANGE.1) }
+}
+
 /// A Gamma(κ, 1) variate (Marsaglia and Tsang; κ = 1 is the exponential), κ within
 /// [`PRIOR_KAPPA_RANGE`] (NaN counts as 1).
 fn gamma(rng: &mut Rng, kappa: f64) -> f64 {
-    let kappa = if kappa.is_nan() { 1.0 } else { kappa.clamp(PRIOR_KAPPA_RANGE.0, PRIOR_KAPPA_RANGE.1) };
+    let kappa = prior_kappa(kappa);
     if kappa == 1.0 {
         return -libm::log(1.0 - rng.uniform());
     }
@@ -338,13 +343,9 @@ impl Gaussian {
     /// (whose covariance on the simplex Σw = n is n / (nκ + 1) along every direction of it),
     /// and α uniform over the same range as the particles' start.
     fn new(params: &FilterParams, n_weights: usize) -> Gaussian {
-        let kappa = if params.prior_kappa.is_nan() {
-            1.0
-        } else {
-            params.prior_kappa.clamp(PRIOR_KAPPA_RANGE.0, PRIOR_KAPPA_RANGE.1)
-        };
+        let kappa = prior_kappa(params.prior_kappa);
         let n = n_weights as f64;
-        let (alpha_lo, alpha_hi) = (-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
+        let (alpha_lo, alpha_hi) = alpha_start(params);
         let (lo, hi) = alpha_range(params);
         let alpha_free = hi > lo;
         // Helmert directions: (1, …, 1, −k, 0, …) / √(k(k + 1)), k = 1..n−1, then α's axis.
@@ -407,7 +408,11 @@ impl Gaussian {
         if d == 0 {
             return;
         }
-        let l = cholesky(&self.cov)
+        let l = self
+            .cov
+            .clone()
+            .cholesky()
+            .map(|c| c.l())
             .unwrap_or_else(|| DMatrix::from_diagonal(&self.cov.map_diagonal(|v| v.max(0.0).sqrt())));
         let h = SIGMA_SPACING;
         let score = |u: &DVector<f64>| ll(&self.at(&(&l * u), n_weights, weight_sum, params));
@@ -461,6 +466,11 @@ fn alpha_range(params: &FilterParams) -> (f64, f64) {
     (lo, hi)
 }
 
+/// The range the prior spreads α over: the middle half of its limit, below `alpha_max`.
+fn alpha_start(params: &FilterParams) -> (f64, f64) {
+    (-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit))
+}
+
 /// Makes a weight vector feasible: negative weights 0, the rest scaled onto Σw = `weight_sum`,
 /// α within [−alpha_limit, alpha_max].
 fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &FilterParams) {
@@ -474,11 +484,6 @@ fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &Fi
 
 /// Spacing of the sigma points, in standard deviations of the predicted posterior.
 const SIGMA_SPACING: f64 = 1.0;
-
-/// The lower Cholesky factor of a symmetric matrix, or None unless it is positive definite.
-fn cholesky(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    a.clone().cholesky().map(|c| c.l())
-}
 
 impl WeightFilter {
     /// `n_weights` is 4 outdoors and 2 indoors.
@@ -502,7 +507,8 @@ impl WeightFilter {
                             *v = gamma(&mut rng, params.prior_kappa);
                         }
                         onto_simplex(&mut x[..n_weights], weight_sum);
-                        x[ALPHA] = rng.range(-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit));
+                        let (lo, hi) = alpha_start(&params);
+                        x[ALPHA] = rng.range(lo, hi);
                     }
                     particles.push(x);
                 }
@@ -539,12 +545,12 @@ impl WeightFilter {
             Posterior::Particles { particles, log_w } => {
                 // Transition: a Gaussian random walk, projected back onto the simplex and α's
                 // range.
+                let (lo, hi) = alpha_range(&params);
                 for x in particles.iter_mut() {
                     for v in x.iter_mut().take(nw) {
                         *v = (*v + self.rng.gaussian(0.0, params.step_w)).abs();
                     }
                     onto_simplex(&mut x[..nw], sum);
-                    let (lo, hi) = alpha_range(&params);
                     x[ALPHA] = (x[ALPHA] + self.rng.gaussian(0.0, params.step_alpha)).clamp(lo, hi);
                 }
                 for (x, lw) in particles.iter().zip(log_w.iter_mut()) {
