@@ -9,6 +9,7 @@
 
 use super::grid::GridSpec;
 use super::kernel::{Kernel, LANES, convolve_add, horizontal_span};
+use super::normals::CHUNK;
 use super::raster::pow2_reciprocal;
 use crate::varint;
 use serde::{Deserialize, Serialize};
@@ -591,6 +592,76 @@ pub fn sample_field(grid: &GridSpec, field: &[f32], xy: [f64; 2]) -> Option<(f32
     Some((value, [gx, gy]))
 }
 
+/// [`sample_field`] of `CHUNK` points at once (`xs`, `ys`): M − α into `m` and ∇M into `gx`,
+/// `gy` for the points inside, and which those are; the lanes of the others are left as they
+/// were. The same operations lane by lane, bit for bit the scalar function of each point.
+pub fn sample_field_lanes(
+    grid: &GridSpec,
+    field: &[f32],
+    (xs, ys): (&[f64; CHUNK], &[f64; CHUNK]),
+    m: &mut [f32; CHUNK],
+    gx: &mut [f32; CHUNK],
+    gy: &mut [f32; CHUNK],
+) -> [bool; CHUNK] {
+    let (w, h) = (grid.width, grid.height);
+    let mut inside = [false; CHUNK];
+    if w < 2 || h < 2 || field.len() < grid.len() {
+        for i in 0..CHUNK {
+            if let Some((v, g)) = sample_field(grid, field, [xs[i], ys[i]]) {
+                (m[i], gx[i], gy[i], inside[i]) = (v, g[0], g[1], true);
+            }
+        }
+        return inside;
+    }
+    let cell = grid.cell_m;
+    let inv = pow2_reciprocal(cell);
+    let (last_u, last_v) = ((w - 1) as f64, (h - 1) as f64);
+    // One step per loop, the corners' lookups apart: so the compiler keeps the arithmetic in
+    // vector registers.
+    let (mut fu, mut fv) = ([0f64; CHUNK], [0f64; CHUNK]);
+    for i in 0..CHUNK {
+        let (u, v) = match inv {
+            Some(inv) => ((xs[i] - grid.min_x) * inv, (ys[i] - grid.min_y) * inv),
+            None => ((xs[i] - grid.min_x) / cell, (ys[i] - grid.min_y) / cell),
+        };
+        (fu[i], fv[i]) = (u - 0.5, v - 0.5);
+    }
+    for i in 0..CHUNK {
+        inside[i] = fu[i] >= 0.0 && fv[i] >= 0.0 && fu[i] < last_u && fv[i] < last_v;
+    }
+    let (mut at, mut tx, mut ty) = ([0usize; CHUNK], [0f32; CHUNK], [0f32; CHUNK]);
+    for i in 0..CHUNK {
+        let (x0, y0) = (fu[i] as i64, fv[i] as i64);
+        (tx[i], ty[i]) = ((fu[i] - x0 as f64) as f32, (fv[i] - y0 as f64) as f32);
+        // Inside, x0 ≤ w − 2 and y0 ≤ h − 2, so all four corners are in the field.
+        at[i] = if inside[i] { y0 as usize * w + x0 as usize } else { 0 };
+    }
+    let mut corners = [[0f32; CHUNK]; 4];
+    for i in 0..CHUNK {
+        let j = at[i];
+        [corners[0][i], corners[1][i], corners[2][i], corners[3][i]] =
+            [field[j], field[j + 1], field[j + w], field[j + w + 1]];
+    }
+    let [v00, v10, v01, v11] = corners;
+    let s = cell as f32;
+    let inv_s = pow2_reciprocal_f32(s).filter(|_| inv.is_some());
+    for i in 0..CHUNK {
+        let (tx, ty) = (tx[i], ty[i]);
+        let value =
+            v00[i] * (1.0 - tx) * (1.0 - ty) + v10[i] * tx * (1.0 - ty) + v01[i] * (1.0 - tx) * ty + v11[i] * tx * ty;
+        let dx = (v10[i] - v00[i]) * (1.0 - ty) + (v11[i] - v01[i]) * ty;
+        let dy = (v01[i] - v00[i]) * (1.0 - tx) + (v11[i] - v10[i]) * tx;
+        let (g0, g1) = match inv_s {
+            Some(inv) => (dx * inv, dy * inv),
+            None => (dx / s, dy / s),
+        };
+        if inside[i] {
+            (m[i], gx[i], gy[i]) = (value, g0, g1);
+        }
+    }
+    inside
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -745,5 +816,39 @@ mod tests {
         assert!((v - (3.0 * 5.3 + 7.1)).abs() < 1e-4);
         assert!((g[0] - 3.0).abs() < 1e-5 && (g[1] - 1.0).abs() < 1e-5);
         assert!(sample_field(&grid, &field, [0.5, 5.0]).is_none());
+    }
+
+    #[test]
+    fn sampling_points_side_by_side_gives_the_bits_of_one_at_a_time() {
+        // Cells of a power-of-two side and not, points inside, on the edges, outside, NaN, and
+        // a field shorter than its grid.
+        let mut rng = crate::rng::Rng::new(5);
+        for (cell_m, short) in [(1.0, false), (0.5, false), (0.7, false), (1.0, true)] {
+            let grid = GridSpec { min_x: -3.25, min_y: 10.5, cell_m, width: 23, height: 17 };
+            let len = if short { grid.len() - 5 } else { grid.len() };
+            let field: Vec<f32> = (0..len).map(|_| rng.range(-4.0, 4.0) as f32).collect();
+            let (w, h) = (grid.width as f64 * cell_m, grid.height as f64 * cell_m);
+            for round in 0..400 {
+                let mut pts = [[0f64; 2]; CHUNK];
+                for p in &mut pts {
+                    *p = [grid.min_x + rng.range(-0.1, 1.1) * w, grid.min_y + rng.range(-0.1, 1.1) * h];
+                }
+                if round % 7 == 0 {
+                    pts[1] = [f64::NAN, grid.min_y + 1.0];
+                    pts[2] = [grid.min_x + 0.5 * cell_m, grid.min_y + (grid.height as f64 - 1.5) * cell_m];
+                }
+                let (xs, ys) = (pts.map(|p| p[0]), pts.map(|p| p[1]));
+                let (mut m, mut gx, mut gy) = ([9.0f32; CHUNK], [9.0f32; CHUNK], [9.0f32; CHUNK]);
+                let inside = sample_field_lanes(&grid, &field, (&xs, &ys), &mut m, &mut gx, &mut gy);
+                for i in 0..CHUNK {
+                    let lane = inside[i].then(|| [m[i], gx[i], gy[i]].map(f32::to_bits));
+                    let one = sample_field(&grid, &field, pts[i]).map(|(v, g)| [v, g[0], g[1]].map(f32::to_bits));
+                    assert_eq!(lane, one, "cell {cell_m}, point {:?}", pts[i]);
+                    if !inside[i] {
+                        assert_eq!([m[i], gx[i], gy[i]], [9.0; 3], "an outside lane is left as it was");
+                    }
+                }
+            }
+        }
     }
 }

@@ -143,48 +143,77 @@ pub fn expf(x: f32) -> f32 {
 /// function of each hit.
 pub fn agreements(m: &[f32], g: &[[f32; 2]], n: &[[f32; 2]], d0_m: f32, out: &mut Vec<f32>) {
     let len = m.len().min(g.len()).min(n.len());
-    let (m, g, n) = (&m[..len], &g[..len], &n[..len]);
-    let two_d0_sq = 2.0 * d0_m * d0_m;
     out.clear();
-    out.resize(len, 0.0);
-    let mut gn = [0f32; CHUNK];
-    for (c, o) in out.chunks_mut(CHUNK).enumerate() {
-        let base = c * CHUNK;
-        let k = o.len();
+    out.reserve(len);
+    for base in (0..len).step_by(CHUNK) {
+        let k = (len - base).min(CHUNK);
+        let mut lanes = Lanes::default();
         for i in 0..k {
-            let gi = g[base + i];
-            gn[i] = (gi[0] * gi[0] + gi[1] * gi[1]).sqrt();
-            let d = m[base + i] / gn[i];
-            o[i] = if gn[i] < 1e-6 { 0.0 } else { -d * d / two_d0_sq };
+            lanes.m[i] = m[base + i];
+            [lanes.gx[i], lanes.gy[i]] = g[base + i];
+            [lanes.nx[i], lanes.ny[i]] = n[base + i];
         }
-        if k == CHUNK {
-            expf_chunk(o);
-        } else {
-            for x in o.iter_mut() {
-                *x = expf(*x);
-            }
-        }
-        for i in 0..k {
-            let (gi, ni) = (g[base + i], n[base + i]);
-            o[i] = if gn[i] < 1e-6 { 0.0 } else { o[i] * -(gi[0] * ni[0] + gi[1] * ni[1]) / gn[i] };
-        }
+        out.extend_from_slice(&agreement_lanes(&lanes, d0_m)[..k]);
     }
 }
 
+/// `CHUNK` hits side by side for [`agreement_lanes`]: M − α and ∇M at each, and its normal.
+/// Unused lanes hold a hit whose agreement is cheap to compute and ignored.
+#[derive(Clone, Copy, Debug)]
+pub struct Lanes {
+    pub m: [f32; CHUNK],
+    pub gx: [f32; CHUNK],
+    pub gy: [f32; CHUNK],
+    pub nx: [f32; CHUNK],
+    pub ny: [f32; CHUNK],
+}
+
+impl Default for Lanes {
+    fn default() -> Self {
+        Lanes { m: [1.0; CHUNK], gx: [1.0; CHUNK], gy: [0.0; CHUNK], nx: [0.0; CHUNK], ny: [0.0; CHUNK] }
+    }
+}
+
+/// [`agreement`] of `CHUNK` hits: the same operations lane by lane, so that the square roots,
+/// divisions and exponentials run in vector registers. Bit for bit the scalar function of
+/// each lane.
+#[inline]
+pub fn agreement_lanes(l: &Lanes, d0_m: f32) -> [f32; CHUNK] {
+    let two_d0_sq = 2.0 * d0_m * d0_m;
+    // One operation per loop: so the compiler keeps each in vector registers.
+    let gn: [f32; CHUNK] = std::array::from_fn(|i| (l.gx[i] * l.gx[i] + l.gy[i] * l.gy[i]).sqrt());
+    let mut x = [0f32; CHUNK];
+    for i in 0..CHUNK {
+        let d = l.m[i] / gn[i];
+        let v = -d * d / two_d0_sq;
+        // A flat lane's agreement is 0 whatever its exponential: give it one off libm's
+        // special paths, which would send the whole chunk there.
+        x[i] = if gn[i] < 1e-6 { -1.0 } else { v };
+    }
+    expf_chunk(&mut x);
+    let dot: [f32; CHUNK] = std::array::from_fn(|i| l.gx[i] * l.nx[i] + l.gy[i] * l.ny[i]);
+    let mut out = [0f32; CHUNK];
+    for i in 0..CHUNK {
+        let v = x[i] * -dot[i] / gn[i];
+        out[i] = if gn[i] < 1e-6 { 0.0 } else { v };
+    }
+    out
+}
+
 /// Elements the batched functions treat together.
-const CHUNK: usize = 8;
+pub const CHUNK: usize = 8;
 
 /// [`expf`] of `CHUNK` elements, in a form the compiler can vectorise: the same operations with
 /// the branches of the argument reduction turned into selects, and libm itself for the rare
 /// elements outside the fast range. Bit for bit `libm::expf` of each element.
 #[inline]
-fn expf_chunk(chunk: &mut [f32]) {
+fn expf_chunk(chunk: &mut [f32; CHUNK]) {
     let ln2_hi = f32::from_bits(0x3f31_7200);
     let ln2_lo = f32::from_bits(0x35bf_be8e);
     let inv_ln2 = f32::from_bits(0x3fb8_aa3b);
     let p1 = f32::from_bits(0x3e2a_aa8f);
     let p2 = -f32::from_bits(0x3b35_5215);
-    let Some(x) = chunk.first_chunk::<CHUNK>().copied() else { return };
+    let x = *chunk;
     let mut special = false;
     let mut y = [0f32; CHUNK];
     for i in 0..CHUNK {
@@ -219,7 +248,7 @@ fn expf_chunk(chunk: &mut [f32]) {
             }
         }
     }
-    chunk[..CHUNK].copy_from_slice(&y);
+    *chunk = y;
 }
 
 #[cfg(test)]
@@ -359,16 +388,26 @@ mod tests {
     #[test]
     fn batched_agreements_equal_the_scalar_ones() {
         let mut rng = crate::rng::Rng::new(2);
-        let k = 1000;
-        let m: Vec<f32> = (0..k).map(|_| rng.range(-40.0, 40.0) as f32).collect();
-        let g: Vec<[f32; 2]> = (0..k)
-            .map(|i| if i % 17 == 0 { [0.0, 1e-7] } else { [rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32] })
-            .collect();
-        let n: Vec<[f32; 2]> = (0..k).map(|_| [rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32]).collect();
-        let mut out = Vec::new();
-        agreements(&m, &g, &n, 1.5, &mut out);
-        for i in 0..k {
-            assert_eq!(out[i].to_bits(), agreement(m[i], g[i], n[i], 1.5).to_bits(), "hit {i}");
+        // Lengths that fill whole chunks and leave a part of one, flat gradients among them.
+        for k in [1000, 13, 5] {
+            let m: Vec<f32> = (0..k).map(|_| rng.range(-40.0, 40.0) as f32).collect();
+            let g: Vec<[f32; 2]> =
+                (0..k)
+                    .map(|i| {
+                        if i % 17 == 0 {
+                            [0.0, 1e-7]
+                        } else {
+                            [rng.range(-3.0, 3.0) as f32, rng.range(-3.0, 3.0) as f32]
+                        }
+                    })
+                    .collect();
+            let n: Vec<[f32; 2]> = (0..k).map(|_| [rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32]).collect();
+            let mut out = Vec::new();
+            agreements(&m, &g, &n, 1.5, &mut out);
+            assert_eq!(out.len(), k);
+            for i in 0..k {
+                assert_eq!(out[i].to_bits(), agreement(m[i], g[i], n[i], 1.5).to_bits(), "hit {i} of {k}");
+            }
         }
     }
 

@@ -17,9 +17,9 @@
 //! and would clear it.
 
 use super::grid::GridSpec;
-use super::layers::{Channel, DeltaBuilder, UNIT, sample_field};
+use super::layers::{Channel, DeltaBuilder, UNIT, sample_field_lanes};
 use super::likelihood::{Beam, Labeler, LrsParams};
-use super::normals::{HitNormal, agreements, on_one_surface};
+use super::normals::{CHUNK, HitNormal, Lanes, agreement_lanes, on_one_surface};
 use super::raster::walk_segment;
 use crate::drill::{NodeId, Scan};
 use serde::{Deserialize, Serialize};
@@ -80,22 +80,8 @@ pub struct Placement {
     pub score: f64,
 }
 
-/// Buffers of [`agreement_sum`], reused across the poses of a search.
-#[derive(Clone, Debug, Default)]
-struct PoseScratch {
-    m: Vec<f32>,
-    g: Vec<[f32; 2]>,
-    n: Vec<[f32; 2]>,
-    agreement: Vec<f32>,
-    /// Hits scored so far (posed and looked up, inside the grid or not).
-    scored: usize,
-}
-
 /// The most coarse shifts (per axis) or turns the search takes on each side of the logged pose.
 const MAX_STEPS: f64 = 16.0;
-
-/// Hits scored between two looks at `give_up`.
-const HITS_PER_LOOK: usize = 8;
 
 /// A scan's hits turned by one angle: their offsets from the scanner and their normals, as
 /// [`agreement_sum`] poses them. A search visits each turn at many shifts; turning the hits once
@@ -146,35 +132,32 @@ impl<'a> TurnCache<'a> {
 
 /// The sum of the agreements of the turned hits posed from `origin` (the scanner's position,
 /// shift included) with `field` (M − α over the grid), in hit order (hits outside the grid add
-/// nothing). After every [`HITS_PER_LOOK`] hits `give_up(sum so far, hits left)` may end the
-/// sum early: then None. The agreements are evaluated in batches of that size, the same values
-/// as one `agreement` call per hit.
+/// nothing), counting the hits posed into `scored`. After every [`CHUNK`] hits `give_up(sum so
+/// far, hits left)` may end the sum early: then None. The hits of a chunk are looked up and
+/// their agreements evaluated side by side, the same values as one `sample_field` and one
+/// `agreement` call per hit.
 fn agreement_sum(
     grid: &GridSpec,
     field: &[f32],
     hits: &Turned,
     origin: [f64; 2],
     d0_m: f32,
-    scratch: &mut PoseScratch,
+    scored: &mut usize,
     mut give_up: impl FnMut(f32, usize) -> bool,
 ) -> Option<f32> {
-    let PoseScratch { m, g, n, agreement, scored } = scratch;
     let mut acc = 0.0f32;
     let mut left = hits.rel.len();
-    for (rels, normals) in hits.rel.chunks(HITS_PER_LOOK).zip(hits.normal.chunks(HITS_PER_LOOK)) {
-        m.clear();
-        g.clear();
-        n.clear();
-        for (r, normal) in rels.iter().zip(normals) {
-            let p = [origin[0] + r[0], origin[1] + r[1]];
-            if let Some((mh, gh)) = sample_field(grid, field, p) {
-                m.push(mh);
-                g.push(gh);
-                n.push(*normal);
-            }
+    for (rels, normals) in hits.rel.chunks(CHUNK).zip(hits.normal.chunks(CHUNK)) {
+        let mut lanes = Lanes::default();
+        // Lanes past the last hit are NaN: outside the grid.
+        let (mut xs, mut ys) = ([f64::NAN; CHUNK], [f64::NAN; CHUNK]);
+        for (i, (r, n)) in rels.iter().zip(normals).enumerate() {
+            (xs[i], ys[i]) = (origin[0] + r[0], origin[1] + r[1]);
+            [lanes.nx[i], lanes.ny[i]] = *n;
         }
-        agreements(m, g, n, d0_m, agreement);
-        for &a in agreement.iter() {
+        let inside = sample_field_lanes(grid, field, (&xs, &ys), &mut lanes.m, &mut lanes.gx, &mut lanes.gy);
+        let agreement = agreement_lanes(&lanes, d0_m);
+        for (&a, _) in agreement.iter().zip(&inside).filter(|(_, inside)| **inside) {
             acc += a;
         }
         left -= rels.len();
@@ -237,7 +220,7 @@ fn search(
     // verdict use them all.
     let sparse: Vec<HitNormal> = normals.iter().step_by(2).copied().collect();
     let (mut coarse_hits, mut fine_hits) = (TurnCache::new(&sparse), TurnCache::new(normals));
-    let mut scratch = PoseScratch::default();
+    let mut scored = 0;
     // Log posterior of a pose, β·n·(a − 1) plus the log error densities, and its mean agreement
     // a; or, when the pose cannot reach `floor`, Err(an upper bound of its log posterior). Every
     // hit's agreement is at most 1, so the hits not yet scored can add at most one each: once
@@ -256,7 +239,7 @@ fn search(
         let mut bound = f64::NAN;
         // A hit lies at (xy + shift) + r.
         let origin = [xy[0] + shift[0], xy[1] + shift[1]];
-        let acc = agreement_sum(grid, field, hits, origin, d0, &mut scratch, |acc, left| {
+        let acc = agreement_sum(grid, field, hits, origin, d0, &mut scored, |acc, left| {
             let most = acc as f64 + left as f64 * (1.0 + 1e-4) + slack;
             bound = score(most / n);
             prunes && bound < floor
@@ -330,7 +313,7 @@ fn search(
         .map_or(f64::NEG_INFINITY, |(s, t, _)| exact(score_with(fine_hits.get(t), s, f64::NEG_INFINITY)).0);
     let margin = log_post - rival;
     let placed = (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement));
-    (placed, [log_post, rival], scratch.scored)
+    (placed, [log_post, rival], scored)
 }
 
 /// Votes of one placed scan. A beam that ends on a surface it meets squarely (its neighbours hit
