@@ -160,7 +160,7 @@ fn the_same_logs_and_seed_give_the_same_bits() {
 }
 
 /// [`fingerprint`] of the adaptive map and weights of the block drill above.
-const FINGERPRINT: u64 = 0x6527_e4a8_1ec0_f594;
+const FINGERPRINT: u64 = 0x6d4c_a3be_6c4a_074a;
 
 /// FNV-1a over the map classes and the weights' bits.
 fn fingerprint(s: &Snapshot) -> u64 {

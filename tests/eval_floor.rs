@@ -3,7 +3,8 @@
 //! Measured when the floor was set (this test, simulator and engine seeded alike): CRR at 200 s
 //! of 0.940, 0.911 and 0.943 for seeds 11, 12 and 13 (mean 0.931), against 0.444 for the map
 //! that calls everything an obstacle and about 0.80 for the log-odds grid; with the Gaussian
-//! weight filter, 0.942, 0.933 and 0.944. The particle filter's own seed moved a figure by about
+//! weight filter, 0.942, 0.933 and 0.944; placing a node's scan every second window, 0.942,
+//! 0.932 and 0.943. The particle filter's own seed moved a figure by about
 //! 0.02 (an earlier version of it gave 0.909 / 0.934 for seed 11 with engine seeds 11 / 1); the
 //! Gaussian filter draws nothing. The floor, a mean of at least 0.90 and no seed below 0.87,
 //! leaves room for such changes and catches a regression of a few points.

@@ -155,6 +155,10 @@ impl EngineConfig {
             "surface.max_turn_rad" => s.max_turn_rad = num()?,
             "surface.coarse_turn_rad" => s.coarse_turn_rad = positive()?,
             "surface.hits_per_scan" => s.hits_per_scan = num()? as usize,
+            "surface.every_windows" => match value.parse::<usize>() {
+                Ok(n) if n >= 1 => s.every_windows = n,
+                _ => return Err(format!("{key}: expected a whole number of at least 1, got {value:?}")),
+            },
             "surface.enabled" => s.enabled = value == "true" || value == "1",
             "smooth.half_window_s" => self.window.smooth.half_window_s = num()?,
             "window.max_gap_s" => self.window.max_gap_s = num()?,
@@ -642,8 +646,8 @@ impl Engine {
         }
     }
 
-    /// Places one scan per scanning node of the window on the map of `prior` with weights
-    /// `w`, `wi` (Section IV-D).
+    /// Places one scan per scanning node of the window (of the nodes whose turn it is, see
+    /// `SurfaceParams::every_windows`) on the map of `prior` with weights `w`, `wi` (Section IV-D).
     fn place_scans(
         &mut self,
         drill: &Drill,
@@ -656,7 +660,11 @@ impl Engine {
         let params = self.config.surface;
         let grid = self.config.grid;
         let mut scans = Vec::new();
+        let every = params.every_windows.max(1);
         for log in &window.lrs {
+            if !(window.k + log.node as usize).is_multiple_of(every) {
+                continue;
+            }
             let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
             if pose.indoor && !self.rules.indoor {
                 continue;

@@ -1,7 +1,7 @@
 //! Surface anti-aliasing with LRS logs (Section IV-D, Fig. 5).
 //!
 //! The fused map's boundaries are blurred by the position error. Each window, one scan per LRS
-//! node (the middle one of its log) is placed where its surface normals agree best with the
+//! node (the middle one of its log; with `every_windows` above 1, in every so many windows) is placed where its surface normals agree best with the
 //! map's: a candidate pose q around the logged one has P(L | W, q) = exp(β·Σ_h (a_h − 1)), the
 //! normal-agreement likelihood of the weight filter (Section IV-C), multiplied by the position
 //! and heading error densities (Gaussian, σ = the pose's position σ and `heading_sigma_rad`).
@@ -46,6 +46,11 @@ pub struct SurfaceParams {
     /// …and the best must beat them all by this much log posterior to be applied.
     pub min_margin: f64,
     pub d0_m: f64,
+    /// Search a scanning node's scan in every this many windows, the nodes staggered so that
+    /// each window searches about the same number (1: every window). Consecutive scans of a
+    /// node share most of their surfaces and their pose error; docs/engine.md has what
+    /// searching fewer costs and saves.
+    pub every_windows: usize,
 }
 
 impl Default for SurfaceParams {
@@ -63,6 +68,7 @@ impl Default for SurfaceParams {
             ambiguity_m: 1.5,
             min_margin: 3.0,
             d0_m: 1.0,
+            every_windows: 2,
         }
     }
 }
