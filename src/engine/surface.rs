@@ -1,20 +1,20 @@
 //! Surface anti-aliasing with LRS logs (Section IV-D, Fig. 5).
 //!
-//! The fused map's boundaries are blurred by the position error. Each window, one scan per LRS
-//! node (the middle one of its log; with `every_windows` above 1, in every so many windows) is placed where its surface normals agree best with the
-//! map's: a candidate pose q around the logged one has P(L | W, q) = exp(β·Σ_h (a_h − 1)), the
-//! normal-agreement likelihood of the weight filter (Section IV-C), multiplied by the position
-//! and heading error densities (Gaussian, σ = the pose's position σ and `heading_sigma_rad`).
-//! The search is coarse to fine: a grid of shifts and turns, then a finer grid around the best.
-//! A placement whose mean agreement passes `threshold` is applied: its beams vote "free" for the
-//! cells they cross up to one cell before their end, and the cells around where a beam ends vote
-//! by the side of the surface their centre is on (a cell's class is its centre's): "hit" behind
-//! the surface line through the hit and its neighbours, "free" in front. Those votes decide the
-//! class of the cells near a boundary when one side has twice the other's
-//! ([`super::fusion::apply_surface`]). Beams that meet the surface at a grazing angle (over 60°
-//! from its normal), at a depth jump or without a hit on both sides vote only "hit", for the
-//! cell where they end: with any pose error a grazing beam runs inside the wall before it ends,
-//! and would clear it.
+//! The fused map's boundaries are blurred by the position error. Each window, one scan per LRS node
+//! (the middle one of its log; with `every_windows` above 1, of the nodes whose turn it is) is
+//! placed where its surface normals agree best with the map's: a candidate pose q around the logged
+//! one has P(L | W, q) = exp(β·Σ_h (a_h − 1)), the normal-agreement likelihood of the weight filter
+//! (Section IV-C), multiplied by the position and heading error densities (Gaussian, σ = the pose's
+//! position σ and `heading_sigma_rad`). The search is coarse to fine: a grid of shifts and turns,
+//! then a finer grid around the best. A placement whose mean agreement passes `threshold` is
+//! applied: its beams vote "free" for the cells they cross up to one cell before their end, and the
+//! cells around where a beam ends vote by the side of the surface their centre is on (a cell's
+//! class is its centre's): "hit" behind the surface line through the hit and its neighbours, "free"
+//! in front. Those votes decide the class of the cells near a boundary when one side has twice the
+//! other's ([`super::fusion::apply_surface`]). Beams that meet the surface at a grazing angle (over
+//! 60° from its normal), at a depth jump or without a hit on both sides vote only "hit", for the
+//! cell where they end: with any pose error a grazing beam runs inside the wall before it ends, and
+//! would clear it.
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, UNIT, sample_field_lanes};
@@ -163,8 +163,10 @@ fn agreement_sum(
         }
         let inside = sample_field_lanes(grid, field, (&xs, &ys), &mut lanes.m, &mut lanes.gx, &mut lanes.gy);
         let agreement = agreement_lanes(&lanes, d0_m);
-        for (&a, _) in agreement.iter().zip(&inside).filter(|(_, inside)| **inside) {
-            acc += a;
+        for (a, inside) in agreement.into_iter().zip(inside) {
+            if inside {
+                acc += a;
+            }
         }
         left -= rels.len();
         *scored += rels.len();
