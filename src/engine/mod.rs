@@ -587,13 +587,20 @@ impl Engine {
             links.truncate(cap);
         }
         let grid = self.config.grid;
+        // Pruning a link's dominated cells changes no likelihood and pays only when many
+        // candidates score it.
+        let prune = self.config.filter.kind == weights::FilterKind::Particles;
         for (link, from) in links {
             let cells: Vec<[f32; 4]> = raster::segment_cells(&grid, from, link.to)
                 .into_iter()
                 .map(|c| std::array::from_fn(|l| prior.h[l][c] / scales[l] as f32))
                 .collect();
             if !cells.is_empty() {
-                out.links.push(LinkEvidence::new(link.heard, cells));
+                out.links.push(if prune {
+                    LinkEvidence::pruned(link.heard, cells)
+                } else {
+                    LinkEvidence::new(link.heard, cells)
+                });
             }
         }
         (out, ind)

@@ -169,9 +169,8 @@ pub struct HitEvidence {
     pub normal: [f32; 2],
 }
 
-/// One link: the normalised layers of the cells it crosses (dominated cells removed: with
-/// non-negative weights a cell no larger than another in every signed term can never hold the
-/// maximum of M̂).
+/// One link: the normalised layers of the cells it crosses, or of those that can hold the
+/// maximum of M̂ ([`LinkEvidence::pruned`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinkEvidence {
     pub heard: bool,
@@ -179,7 +178,17 @@ pub struct LinkEvidence {
 }
 
 impl LinkEvidence {
+    /// Every cell the link crosses.
     pub fn new(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
+        LinkEvidence { heard, cells }
+    }
+
+    /// Without the dominated cells: with non-negative weights a cell no larger than another in
+    /// every signed term can never hold the maximum of M̂ (f32 rounding is monotone, so not even
+    /// in its last bit), and the link's likelihood is the same for every candidate W. Finding
+    /// them costs a sort of the cells, which pays when many candidates score the link (the
+    /// particles, the reference's brute force) and not for a handful of sigma points.
+    pub fn pruned(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
         let keep = undominated(&cells);
         LinkEvidence { heard, cells: keep.into_iter().map(|i| cells[i]).collect() }
     }
@@ -740,10 +749,47 @@ mod tests {
     #[test]
     fn dominated_link_cells_are_pruned() {
         // Signed terms: po +, pm −, co +, cm −. The second cell is worse in every term.
-        let e = LinkEvidence::new(false, vec![[1.0, 0.0, 1.0, 0.0], [0.5, 0.5, 0.5, 0.5], [0.0, 0.0, 2.0, 0.0]]);
+        let e = LinkEvidence::pruned(false, vec![[1.0, 0.0, 1.0, 0.0], [0.5, 0.5, 0.5, 0.5], [0.0, 0.0, 2.0, 0.0]]);
         assert_eq!(e.cells, vec![[1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 2.0, 0.0]]);
-        let dup = LinkEvidence::new(true, vec![[1.0; 4], [1.0; 4]]);
+        let dup = LinkEvidence::pruned(true, vec![[1.0; 4], [1.0; 4]]);
         assert_eq!(dup.cells.len(), 1);
+    }
+
+    #[test]
+    fn pruned_links_give_the_bits_of_whole_ones() {
+        // Random links, many cells dominated, scored at random weights on the simplex (and α):
+        // the same log-likelihood to the bit with every cell or the undominated ones only.
+        let mut rng = Rng::new(9);
+        let params = FilterParams::default();
+        let (mut kept, mut all) = (0, 0);
+        for case in 0..300 {
+            let links: Vec<(bool, Vec<[f32; 4]>)> = (0..1 + case % 7)
+                .map(|i| {
+                    let n = 1 + (rng.uniform() * 30.0) as usize;
+                    (i % 2 == 0, (0..n).map(|_| std::array::from_fn(|_| rng.range(0.0, 3.0) as f32)).collect())
+                })
+                .collect();
+            let whole = Evidence {
+                links: links.iter().map(|(h, c)| LinkEvidence::new(*h, c.clone())).collect(),
+                ..Evidence::default()
+            };
+            let pruned = Evidence {
+                links: links.iter().map(|(h, c)| LinkEvidence::pruned(*h, c.clone())).collect(),
+                ..Evidence::default()
+            };
+            kept += pruned.links.iter().map(|l| l.cells.len()).sum::<usize>();
+            all += whole.links.iter().map(|l| l.cells.len()).sum::<usize>();
+            for _ in 0..10 {
+                let raw: [f64; 4] = std::array::from_fn(|_| rng.uniform());
+                let total: f64 = raw.iter().sum();
+                let mut x: WeightVector = std::array::from_fn(|l| if l < 4 { 4.0 * raw[l] / total } else { 0.0 });
+                x[ALPHA] = rng.range(-0.5, 0.0);
+                let (a, b) = (log_likelihood(&params, 4, &x, &whole), log_likelihood(&params, 4, &x, &pruned));
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "case {case}, {x:?}");
+            }
+        }
+        // The pruning does remove cells (about 44 % of these).
+        assert!(kept * 4 < all * 3, "{kept} of {all} cells kept");
     }
 
     #[test]
