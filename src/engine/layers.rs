@@ -561,16 +561,8 @@ fn pow2_reciprocal_f32(s: f32) -> Option<f32> {
 /// gives the same bits (the reciprocal is exact, and both round the same exact quotient once).
 #[inline]
 pub fn sample_field(grid: &GridSpec, field: &[f32], xy: [f64; 2]) -> Option<(f32, [f32; 2])> {
-    let cell = grid.cell_m;
-    let inv = pow2_reciprocal(cell);
-    let pow2 = inv.is_some();
-    let (u, v) = if let Some(inv) = inv {
-        ((xy[0] - grid.min_x) * inv, (xy[1] - grid.min_y) * inv)
-    } else {
-        let [u, v] = grid.cell_from_world(xy);
-        (u, v)
-    };
-    let (fu, fv) = (u - 0.5, v - 0.5);
+    let inv = pow2_reciprocal(grid.cell_m);
+    let (fu, fv) = corner_coords(grid, inv, xy);
     let (w, h) = (grid.width, grid.height);
     // Signed conversions: the same values as unsigned ones for these in-range coordinates, and
     // single instructions on x86-64 where the unsigned ones are not.
@@ -582,14 +574,52 @@ pub fn sample_field(grid: &GridSpec, field: &[f32], xy: [f64; 2]) -> Option<(f32
     let (x0, y0) = (x0 as usize, y0 as usize);
     let i = y0 * w + x0;
     let (&[v00, v10], &[v01, v11]) = (field.get(i..i + 2)?.first_chunk()?, field.get(i + w..i + w + 2)?.first_chunk()?);
-    let value = v00 * (1.0 - tx) * (1.0 - ty) + v10 * tx * (1.0 - ty) + v01 * (1.0 - tx) * ty + v11 * tx * ty;
-    let s = cell as f32;
-    let (dx, dy) = ((v10 - v00) * (1.0 - ty) + (v11 - v01) * ty, (v01 - v00) * (1.0 - tx) + (v11 - v10) * tx);
-    let (gx, gy) = match pow2_reciprocal_f32(s) {
-        Some(inv) if pow2 => (dx * inv, dy * inv),
-        _ => (dx / s, dy / s),
-    };
+    let (value, gx, gy) = bilinear([v00, v10, v01, v11], tx, ty, GradientScale::new(grid.cell_m, inv));
     Some((value, [gx, gy]))
+}
+
+/// A world point in the coordinates of the cell-centre lattice that [`sample_field`]
+/// interpolates on: the cell coordinates less half a cell. `inv` is the exact reciprocal of the
+/// cell side when it has one.
+#[inline(always)]
+fn corner_coords(grid: &GridSpec, inv: Option<f64>, [x, y]: [f64; 2]) -> (f64, f64) {
+    let (u, v) = match inv {
+        Some(inv) => ((x - grid.min_x) * inv, (y - grid.min_y) * inv),
+        None => ((x - grid.min_x) / grid.cell_m, (y - grid.min_y) / grid.cell_m),
+    };
+    (u - 0.5, v - 0.5)
+}
+
+/// How a difference of cell values becomes a slope: divided by the cell side, or multiplied by
+/// its reciprocal where that is exact (the same bits).
+#[derive(Clone, Copy)]
+enum GradientScale {
+    Divide(f32),
+    Multiply(f32),
+}
+
+impl GradientScale {
+    #[inline(always)]
+    fn new(cell_m: f64, inv: Option<f64>) -> GradientScale {
+        let s = cell_m as f32;
+        match pow2_reciprocal_f32(s) {
+            Some(r) if inv.is_some() => GradientScale::Multiply(r),
+            _ => GradientScale::Divide(s),
+        }
+    }
+}
+
+/// The bilinear value of four cell values `[v00, v10, v01, v11]` at (tx, ty) between them, and
+/// the gradient of that interpolation: the arithmetic of [`sample_field`] and
+/// [`sample_field_lanes`].
+#[inline(always)]
+fn bilinear([v00, v10, v01, v11]: [f32; 4], tx: f32, ty: f32, scale: GradientScale) -> (f32, f32, f32) {
+    let value = v00 * (1.0 - tx) * (1.0 - ty) + v10 * tx * (1.0 - ty) + v01 * (1.0 - tx) * ty + v11 * tx * ty;
+    let (dx, dy) = ((v10 - v00) * (1.0 - ty) + (v11 - v01) * ty, (v01 - v00) * (1.0 - tx) + (v11 - v10) * tx);
+    match scale {
+        GradientScale::Multiply(r) => (value, dx * r, dy * r),
+        GradientScale::Divide(s) => (value, dx / s, dy / s),
+    }
 }
 
 /// [`sample_field`] of `CHUNK` points at once (`xs`, `ys`): M − α into `m` and ∇M into `gx`,
@@ -613,18 +643,13 @@ pub fn sample_field_lanes(
         }
         return inside;
     }
-    let cell = grid.cell_m;
-    let inv = pow2_reciprocal(cell);
+    let inv = pow2_reciprocal(grid.cell_m);
     let (last_u, last_v) = ((w - 1) as f64, (h - 1) as f64);
     // One step per loop, the corners' lookups apart: so the compiler keeps the arithmetic in
     // vector registers.
     let (mut fu, mut fv) = ([0f64; CHUNK], [0f64; CHUNK]);
     for i in 0..CHUNK {
-        let (u, v) = match inv {
-            Some(inv) => ((xs[i] - grid.min_x) * inv, (ys[i] - grid.min_y) * inv),
-            None => ((xs[i] - grid.min_x) / cell, (ys[i] - grid.min_y) / cell),
-        };
-        (fu[i], fv[i]) = (u - 0.5, v - 0.5);
+        (fu[i], fv[i]) = corner_coords(grid, inv, [xs[i], ys[i]]);
     }
     for i in 0..CHUNK {
         inside[i] = fu[i] >= 0.0 && fv[i] >= 0.0 && fu[i] < last_u && fv[i] < last_v;
@@ -643,20 +668,10 @@ pub fn sample_field_lanes(
             [field[j], field[j + 1], field[j + w], field[j + w + 1]];
     }
     let [v00, v10, v01, v11] = corners;
-    let s = cell as f32;
-    let inv_s = pow2_reciprocal_f32(s).filter(|_| inv.is_some());
+    let scale = GradientScale::new(grid.cell_m, inv);
     for i in 0..CHUNK {
-        let (tx, ty) = (tx[i], ty[i]);
-        let value =
-            v00[i] * (1.0 - tx) * (1.0 - ty) + v10[i] * tx * (1.0 - ty) + v01[i] * (1.0 - tx) * ty + v11[i] * tx * ty;
-        let dx = (v10[i] - v00[i]) * (1.0 - ty) + (v11[i] - v01[i]) * ty;
-        let dy = (v01[i] - v00[i]) * (1.0 - tx) + (v11[i] - v10[i]) * tx;
-        let (g0, g1) = match inv_s {
-            Some(inv) => (dx * inv, dy * inv),
-            None => (dx / s, dy / s),
-        };
         if inside[i] {
-            (m[i], gx[i], gy[i]) = (value, g0, g1);
+            (m[i], gx[i], gy[i]) = bilinear([v00[i], v10[i], v01[i], v11[i]], tx[i], ty[i], scale);
         }
     }
     inside

@@ -138,25 +138,6 @@ pub fn expf(x: f32) -> f32 {
     if k == 0 { y } else { y * f32::from_bits(((0x7f + k) as u32) << 23) }
 }
 
-/// [`agreement`] of many hits at once, into `out`: the same operations, grouped so that the
-/// square roots, divisions and exponentials run in vector registers. Bit for bit the scalar
-/// function of each hit.
-pub fn agreements(m: &[f32], g: &[[f32; 2]], n: &[[f32; 2]], d0_m: f32, out: &mut Vec<f32>) {
-    let len = m.len().min(g.len()).min(n.len());
-    out.clear();
-    out.reserve(len);
-    for base in (0..len).step_by(CHUNK) {
-        let k = (len - base).min(CHUNK);
-        let mut lanes = Lanes::default();
-        for i in 0..k {
-            lanes.m[i] = m[base + i];
-            [lanes.gx[i], lanes.gy[i]] = g[base + i];
-            [lanes.nx[i], lanes.ny[i]] = n[base + i];
-        }
-        out.extend_from_slice(&agreement_lanes(&lanes, d0_m)[..k]);
-    }
-}
-
 /// `CHUNK` hits side by side for [`agreement_lanes`]: M − α and ∇M at each, and its normal.
 /// Unused lanes hold a hit whose agreement is cheap to compute and ignored.
 #[derive(Clone, Copy, Debug)]
@@ -402,8 +383,18 @@ mod tests {
                     })
                     .collect();
             let n: Vec<[f32; 2]> = (0..k).map(|_| [rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32]).collect();
+            // A chunk at a time, the last one partly filled, as the callers do.
             let mut out = Vec::new();
-            agreements(&m, &g, &n, 1.5, &mut out);
+            for base in (0..k).step_by(CHUNK) {
+                let len = (k - base).min(CHUNK);
+                let mut lanes = Lanes::default();
+                for i in 0..len {
+                    lanes.m[i] = m[base + i];
+                    [lanes.gx[i], lanes.gy[i]] = g[base + i];
+                    [lanes.nx[i], lanes.ny[i]] = n[base + i];
+                }
+                out.extend_from_slice(&agreement_lanes(&lanes, 1.5)[..len]);
+            }
             assert_eq!(out.len(), k);
             for i in 0..k {
                 assert_eq!(out[i].to_bits(), agreement(m[i], g[i], n[i], 1.5).to_bits(), "hit {i} of {k}");

@@ -58,6 +58,7 @@
 //!   option; with it, whichever source is less surprised dominates every window.
 //! - A window with neither hits nor links leaves the posterior as it was.
 
+use super::normals::{CHUNK, Lanes, agreement_lanes};
 use crate::rng::Rng;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -650,29 +651,25 @@ fn log_likelihood(params: &FilterParams, nw: usize, x: &WeightVector, ev: &Evide
     let mut parts: Vec<f64> = Vec::with_capacity(2);
     if !ev.hits.is_empty() || !ev.beam_cells.is_empty() {
         let d0 = params.d0_m as f32;
-        // M − α and ∇M of every hit for this particle, then their agreements in one
-        // batch (the same values as one `agreement` call per hit, summed in hit order).
-        let n_hits = ev.hits.len();
-        let (mut m, mut g, mut normals) =
-            (Vec::with_capacity(n_hits), Vec::with_capacity(n_hits), Vec::with_capacity(n_hits));
-        for h in &ev.hits {
-            let mut mh = -alpha;
-            let mut gh = [0.0f32; 2];
-            // Weights beyond `nw` are zero, so all four terms can be summed.
-            for ((wl, v), gl) in w.iter().zip(&h.values).zip(&h.grads) {
-                mh += wl * v;
-                gh[0] += wl * gl[0];
-                gh[1] += wl * gl[1];
-            }
-            m.push(mh);
-            g.push(gh);
-            normals.push(h.normal);
-        }
-        let mut agreement = Vec::new();
-        super::normals::agreements(&m, &g, &normals, d0, &mut agreement);
+        // M − α and ∇M of the hits for this candidate, a chunk at a time, and their agreements
+        // side by side (the same values as one `agreement` call per hit, summed in hit order).
         let mut acc = 0.0f64;
-        for a in agreement {
-            acc += (a - 1.0) as f64;
+        for chunk in ev.hits.chunks(CHUNK) {
+            let mut lanes = Lanes::default();
+            for (i, h) in chunk.iter().enumerate() {
+                let mut mh = -alpha;
+                let mut gh = [0.0f32; 2];
+                // Weights beyond `nw` are zero, so all four terms can be summed.
+                for ((wl, v), gl) in w.iter().zip(&h.values).zip(&h.grads) {
+                    mh += wl * v;
+                    gh[0] += wl * gl[0];
+                    gh[1] += wl * gl[1];
+                }
+                (lanes.m[i], [lanes.gx[i], lanes.gy[i]], [lanes.nx[i], lanes.ny[i]]) = (mh, gh, h.normal);
+            }
+            for a in &agreement_lanes(&lanes, d0)[..chunk.len()] {
+                acc += (a - 1.0) as f64;
+            }
         }
         // The beams' own verdicts: a consistent map is movable where a beam passed and
         // obstacle just behind where it ended.
