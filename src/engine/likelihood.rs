@@ -207,10 +207,16 @@ impl Labeler {
                 Beam::Clear => f64::INFINITY,
                 Beam::Hit(r) => r,
             };
-            let end = if hit.is_finite() && !obstacle_to_range { hit } else { r_l };
+            let cut = hit.is_finite() && !obstacle_to_range;
+            let end = if cut { hit } else { r_l };
             let b = [xy[0] + d[0] * end, xy[1] + d[1] * end];
-            for (cell, _enter, exit) in CellWalk::new(&grid, origin, cell_coords(&grid, b)) {
-                if exit <= hit {
+            let walk = CellWalk::new(&grid, origin, cell_coords(&grid, b));
+            // Movable: the cells the beam leaves before its surface, exit ≤ hit. A beam cut at
+            // its surface leaves the cell it ends in at its own end, hit up to rounding: that
+            // cell is the obstacle, so its exit is compared with the walk's length instead.
+            let free_below = if cut { walk.length_m() } else { hit.next_up() };
+            for (cell, _enter, exit) in walk {
+                if exit < free_below {
                     self.label_movable(cell, movable_ch);
                 } else {
                     // A scan's obstacle labels are all a full UNIT, so a cell already labelled
@@ -279,4 +285,95 @@ pub fn label_node_window(
         }
     }
     labeler.end_log(delta);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drill::Ranges;
+    use crate::rng::Rng;
+
+    const LRS: LrsParams = LrsParams { max_range_m: 10.0, reach_m: 30.0 };
+    const CHANNELS: (Channel, Channel) = (Channel::Layer(Layer::Po, 0), Channel::Layer(Layer::Pm, 0));
+
+    /// The movable and the obstacle cells one beam labels, and its walk's (cell, enter, exit).
+    type Labels = (Vec<usize>, Vec<usize>, Vec<(usize, f64, f64)>);
+
+    /// The labels of one beam from `xy` at heading `yaw_rad`, and the walk the labeller takes.
+    fn one_beam(grid: GridSpec, xy: [f64; 2], yaw_rad: f64, range_m: f32, to_range: bool) -> Labels {
+        let scan = Scan {
+            t_s: 0.0,
+            node: 0,
+            yaw_rad,
+            pitch_rad: 0.0,
+            roll_rad: 0.0,
+            angle_min_rad: 0.0,
+            angle_step_rad: 0.0,
+            ranges_m: Ranges::from(vec![range_m]),
+            xy: None,
+        };
+        let mut labeler = Labeler::new(grid);
+        labeler.begin_log();
+        labeler.label_scan(&scan, xy, yaw_rad, &LRS, to_range, CHANNELS);
+        // The beam of angle 0 turned by the heading: the labeller's direction, bit for bit.
+        let d = [libm::cos(yaw_rad), libm::sin(yaw_rad)];
+        let r = scan.ranges_m.iter().next().map_or(f64::NAN, f64::from);
+        let end = if to_range { LRS.max_range_m } else { r };
+        let b = [xy[0] + d[0] * end, xy[1] + d[1] * end];
+        let walked = CellWalk::new(&grid, cell_coords(&grid, xy), cell_coords(&grid, b)).collect();
+        let cells = |labels: &[(usize, Channel)]| labels.iter().map(|&(c, _)| c).collect();
+        (cells(&labeler.movable), cells(&labeler.obstacle), walked)
+    }
+
+    #[test]
+    fn a_beam_cut_at_its_surface_makes_the_cell_it_ends_in_the_obstacle() {
+        // The occupancy-grid rule: the cells before the hit are free and the hit's cell is
+        // occupied, however the walk's length rounds against the range (about half the time
+        // it comes out at or below it). Hits well inside the grid, at any angle.
+        let grid = GridSpec { min_x: -30.0, min_y: -20.0, cell_m: 1.0, width: 60, height: 40 };
+        let mut rng = Rng::new(17);
+        let mut exits_at_or_below = 0;
+        for _ in 0..20_000 {
+            let xy = [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)];
+            let (yaw, range) = (rng.range(-3.2, 3.2), rng.range(0.05, 9.9) as f32);
+            let (movable, obstacle, walked) = one_beam(grid, xy, yaw, range, false);
+            let r = f64::from(range);
+            let hit_cell = grid.index_at([xy[0] + libm::cos(yaw) * r, xy[1] + libm::sin(yaw) * r]);
+            let (&(last, _, last_exit), before) = walked.split_last().expect("a walk inside the grid visits cells");
+            exits_at_or_below += usize::from(last_exit <= r);
+            let before: Vec<usize> = before.iter().map(|&(c, _, _)| c).collect();
+            assert_eq!(Some(last), hit_cell, "the walk ends in the hit's cell ({xy:?}, {yaw}, {range})");
+            assert_eq!(obstacle, vec![last], "obstacle: the hit's cell alone ({xy:?}, {yaw}, {range})");
+            assert_eq!(movable, before, "movable: the cells before it ({xy:?}, {yaw}, {range})");
+        }
+        // The case the rule is for came up.
+        assert!(exits_at_or_below > 1000, "the hit's cell left at or below the range {exits_at_or_below} times");
+    }
+
+    #[test]
+    fn a_beam_walked_to_the_range_is_obstacle_from_its_surface_on() {
+        // The paper's rule: movable up to the hit, obstacle from the hit's cell to R_L; a beam
+        // with no return within R_L is movable all the way.
+        let grid = GridSpec { min_x: -30.0, min_y: -20.0, cell_m: 1.0, width: 60, height: 40 };
+        let mut rng = Rng::new(18);
+        for i in 0..20_000 {
+            let xy = [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)];
+            let yaw = rng.range(-3.2, 3.2);
+            let range = if i % 4 == 0 { 12.0 } else { rng.range(0.05, 9.9) as f32 };
+            let (movable, obstacle, walked) = one_beam(grid, xy, yaw, range, true);
+            let walked: Vec<usize> = walked.iter().map(|&(c, _, _)| c).collect();
+            assert_eq!([movable, obstacle.clone()].concat(), walked, "movable cells, then obstacle ones");
+            if range > 10.0 {
+                assert!(obstacle.is_empty(), "no return: nothing is an obstacle ({xy:?}, {yaw})");
+                continue;
+            }
+            let r = f64::from(range);
+            let hit_cell = grid.index_at([xy[0] + libm::cos(yaw) * r, xy[1] + libm::sin(yaw) * r]);
+            assert_eq!(
+                obstacle.first().copied(),
+                hit_cell,
+                "the hit's cell is the first obstacle ({xy:?}, {yaw}, {range})"
+            );
+        }
+    }
 }

@@ -148,6 +148,12 @@ impl CellWalk {
         walk.left = grid.width + grid.height + 2;
         walk
     }
+
+    /// The length of a→b in metres, in the walk's own arithmetic: the exit of the cell that
+    /// holds b when b lies in the grid (0 for a walk of one point or of nothing).
+    pub fn length_m(&self) -> f64 {
+        self.to_m
+    }
 }
 
 impl Iterator for CellWalk {

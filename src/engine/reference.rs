@@ -29,7 +29,7 @@ use super::kernel::normal_cdf;
 use super::layers::{Channel, INDOOR_BINS, KernelBank, Layer, UNIT};
 use super::likelihood::{Beam, BeamTable, LabelRules, channels_for};
 use super::normals::scan_normals;
-use super::raster::{segment_cells, walk_segment};
+use super::raster::{CellWalk, cell_coords, segment_cells, walk_segment};
 use super::weights::{ALPHA, Evidence, HitEvidence, LinkEvidence, WeightFilter, WeightVector};
 use super::window::{PositionLog, Window};
 use super::{EngineConfig, Method};
@@ -316,15 +316,21 @@ impl ReferenceEngine {
                         Beam::Clear => f64::INFINITY,
                         Beam::Hit(r) => r,
                     };
-                    let end = if d_h.is_finite() && !rules.obstacle_to_range { d_h } else { lrs.max_range_m };
+                    let cut = d_h.is_finite() && !rules.obstacle_to_range;
+                    let end = if cut { d_h } else { lrs.max_range_m };
                     let b = [pose.xy[0] + d[0] * end, pose.xy[1] + d[1] * end];
-                    walk_segment(&grid, pose.xy, b, |cell, _, exit| {
-                        if exit <= d_h {
+                    let walk = CellWalk::new(&grid, cell_coords(&grid, pose.xy), cell_coords(&grid, b));
+                    // Cut at its surface, the beam ends in the obstacle cell: the one it leaves
+                    // at the walk's end.
+                    let length_m = walk.length_m();
+                    for (cell, _, exit) in walk {
+                        let movable = if cut { exit < length_m } else { exit <= d_h };
+                        if movable {
                             log.movable(cell, movable_ch);
                         } else {
                             log.obstacle(cell, obstacle_ch, 1.0);
                         }
-                    });
+                    }
                 }
             }
             // IV-A (2): the walk from P_i^(k−1) to P_i^k.
