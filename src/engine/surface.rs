@@ -20,7 +20,7 @@ use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, UNIT, sample_field_lanes};
 use super::likelihood::{Beam, Labeler, LrsParams};
 use super::normals::{CHUNK, HitNormal, Lanes, agreement_lanes, on_one_surface};
-use super::raster::walk_segment;
+use super::raster::{CellWalk, cell_coords};
 use crate::drill::{NodeId, Scan};
 use serde::{Deserialize, Serialize};
 
@@ -345,14 +345,19 @@ pub fn vote_scan(
         let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
         [xy[0] + r * libm::cos(a), xy[1] + r * libm::sin(a)]
     };
-    // "Free" through the cells a beam along `dir` leaves within `len` of the scanner.
+    // "Free" through the cells a beam along `dir` leaves within `len` of the scanner: every cell
+    // of the walk to there but the one it ends in, which the walk leaves at its own length (len
+    // up to rounding, so that comparing with len would keep that cell about half the time).
+    let origin = cell_coords(&grid, xy);
     let free_run = |labeler: &mut Labeler, dir: [f64; 2], len: f64| {
         if len > 0.0 {
-            walk_segment(&grid, xy, [xy[0] + dir[0] * len, xy[1] + dir[1] * len], |cell, _, exit| {
-                if exit <= len {
+            let walk = CellWalk::new(&grid, origin, cell_coords(&grid, [xy[0] + dir[0] * len, xy[1] + dir[1] * len]));
+            let end = walk.length_m();
+            for (cell, _, exit) in walk {
+                if exit < end {
                     labeler.label_movable(cell, Channel::SurfaceFree);
                 }
-            });
+            }
         }
     };
     labeler.begin_log();
@@ -567,5 +572,43 @@ mod tests {
         // Both verdicts occur, and the shortcut does save work.
         assert!((20..180).contains(&placed), "{placed} of 200 placed");
         assert!(scored_pruned * 10 < scored_full * 9, "{scored_pruned} of {scored_full} hits scored");
+    }
+
+    #[test]
+    fn a_free_run_stops_short_of_the_cell_it_ends_in() {
+        // Beams without a return vote free through the cells they leave before R_L and not for
+        // the cell R_L falls in, however the walk's length rounds against R_L.
+        let grid = GridSpec { min_x: -30.0, min_y: -20.0, cell_m: 1.0, width: 60, height: 40 };
+        let mut rng = Rng::new(23);
+        for _ in 0..5000 {
+            let xy = [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)];
+            let (yaw, r_l) = (rng.range(-3.2, 3.2), rng.range(0.5, 9.5));
+            let lrs = LrsParams { max_range_m: r_l, reach_m: 30.0 };
+            let scan = Scan {
+                t_s: 0.0,
+                node: 0,
+                yaw_rad: yaw,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+                angle_min_rad: 0.0,
+                angle_step_rad: 0.0,
+                // Beyond the scanner's reach: no return.
+                ranges_m: vec![40.0f32].into(),
+                xy: None,
+            };
+            let (mut labeler, mut delta) = (Labeler::new(grid), DeltaBuilder::new());
+            vote_scan(&mut labeler, &scan, xy, yaw, &lrs, &mut delta);
+            let mut imp = crate::engine::layers::Impulses::new(grid.len());
+            imp.apply(&delta.finish());
+            let free = imp
+                .channel(Channel::SurfaceFree.index())
+                .map_or(Vec::new(), |f| (0..grid.len()).filter(|&i| f[i] > 0).collect::<Vec<usize>>());
+            let end = [xy[0] + libm::cos(yaw) * r_l, xy[1] + libm::sin(yaw) * r_l];
+            let mut walked: Vec<usize> =
+                CellWalk::new(&grid, cell_coords(&grid, xy), cell_coords(&grid, end)).map(|(c, _, _)| c).collect();
+            assert_eq!(walked.pop(), grid.index_at(end), "the walk ends in R_L's cell ({xy:?}, {yaw}, {r_l})");
+            walked.sort_unstable();
+            assert_eq!(free, walked, "free: the cells before R_L's ({xy:?}, {yaw}, {r_l})");
+        }
     }
 }
