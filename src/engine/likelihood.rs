@@ -288,20 +288,14 @@ pub fn label_node_window(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::drill::Ranges;
     use crate::rng::Rng;
 
-    const LRS: LrsParams = LrsParams { max_range_m: 10.0, reach_m: 30.0 };
-    const CHANNELS: (Channel, Channel) = (Channel::Layer(Layer::Po, 0), Channel::Layer(Layer::Pm, 0));
-
-    /// The movable and the obstacle cells one beam labels, and its walk's (cell, enter, exit).
-    type Labels = (Vec<usize>, Vec<usize>, Vec<(usize, f64, f64)>);
-
-    /// The labels of one beam from `xy` at heading `yaw_rad`, and the walk the labeller takes.
-    fn one_beam(grid: GridSpec, xy: [f64; 2], yaw_rad: f64, range_m: f32, to_range: bool) -> Labels {
-        let scan = Scan {
+    /// A scan of one beam along the heading, of `range_m`.
+    pub(crate) fn one_beam_scan(yaw_rad: f64, range_m: f32) -> Scan {
+        Scan {
             t_s: 0.0,
             node: 0,
             yaw_rad,
@@ -311,7 +305,18 @@ mod tests {
             angle_step_rad: 0.0,
             ranges_m: Ranges::from(vec![range_m]),
             xy: None,
-        };
+        }
+    }
+
+    const LRS: LrsParams = LrsParams { max_range_m: 10.0, reach_m: 30.0 };
+    const CHANNELS: (Channel, Channel) = (Channel::Layer(Layer::Po, 0), Channel::Layer(Layer::Pm, 0));
+
+    /// The movable and the obstacle cells one beam labels, and its walk's (cell, enter, exit).
+    type Labels = (Vec<usize>, Vec<usize>, Vec<(usize, f64, f64)>);
+
+    /// The labels of one beam from `xy` at heading `yaw_rad`, and the walk the labeller takes.
+    fn one_beam(grid: GridSpec, xy: [f64; 2], yaw_rad: f64, range_m: f32, to_range: bool) -> Labels {
+        let scan = one_beam_scan(yaw_rad, range_m);
         let mut labeler = Labeler::new(grid);
         labeler.begin_log();
         labeler.label_scan(&scan, xy, yaw_rad, &LRS, to_range, CHANNELS);

@@ -584,18 +584,8 @@ mod tests {
             let xy = [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)];
             let (yaw, r_l) = (rng.range(-3.2, 3.2), rng.range(0.5, 9.5));
             let lrs = LrsParams { max_range_m: r_l, reach_m: 30.0 };
-            let scan = Scan {
-                t_s: 0.0,
-                node: 0,
-                yaw_rad: yaw,
-                pitch_rad: 0.0,
-                roll_rad: 0.0,
-                angle_min_rad: 0.0,
-                angle_step_rad: 0.0,
-                // Beyond the scanner's reach: no return.
-                ranges_m: vec![40.0f32].into(),
-                xy: None,
-            };
+            // Beyond the scanner's reach: no return.
+            let scan = crate::engine::likelihood::tests::one_beam_scan(yaw, 40.0);
             let (mut labeler, mut delta) = (Labeler::new(grid), DeltaBuilder::new());
             vote_scan(&mut labeler, &scan, xy, yaw, &lrs, &mut delta);
             let mut imp = crate::engine::layers::Impulses::new(grid.len());
