@@ -293,6 +293,14 @@ pub(crate) mod tests {
     use crate::drill::Ranges;
     use crate::rng::Rng;
 
+    /// The grid of the one-beam tests: 60 m × 40 m of 1 m cells around the origin.
+    pub(crate) const BEAM_GRID: GridSpec = GridSpec { min_x: -30.0, min_y: -20.0, cell_m: 1.0, width: 60, height: 40 };
+
+    /// A scanner position well inside [`BEAM_GRID`], so that beams up to 10 m stay in it.
+    pub(crate) fn beam_origin(rng: &mut Rng) -> [f64; 2] {
+        [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)]
+    }
+
     /// A scan of one beam along the heading, of `range_m`.
     pub(crate) fn one_beam_scan(yaw_rad: f64, range_m: f32) -> Scan {
         Scan {
@@ -335,11 +343,11 @@ pub(crate) mod tests {
         // The occupancy-grid rule: the cells before the hit are free and the hit's cell is
         // occupied, however the walk's length rounds against the range (about half the time
         // it comes out at or below it). Hits well inside the grid, at any angle.
-        let grid = GridSpec { min_x: -30.0, min_y: -20.0, cell_m: 1.0, width: 60, height: 40 };
+        let grid = BEAM_GRID;
         let mut rng = Rng::new(17);
         let mut exits_at_or_below = 0;
         for _ in 0..20_000 {
-            let xy = [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)];
+            let xy = beam_origin(&mut rng);
             let (yaw, range) = (rng.range(-3.2, 3.2), rng.range(0.05, 9.9) as f32);
             let (movable, obstacle, walked) = one_beam(grid, xy, yaw, range, false);
             let r = f64::from(range);
@@ -359,10 +367,10 @@ pub(crate) mod tests {
     fn a_beam_walked_to_the_range_is_obstacle_from_its_surface_on() {
         // The paper's rule: movable up to the hit, obstacle from the hit's cell to R_L; a beam
         // with no return within R_L is movable all the way.
-        let grid = GridSpec { min_x: -30.0, min_y: -20.0, cell_m: 1.0, width: 60, height: 40 };
+        let grid = BEAM_GRID;
         let mut rng = Rng::new(18);
         for i in 0..20_000 {
-            let xy = [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)];
+            let xy = beam_origin(&mut rng);
             let yaw = rng.range(-3.2, 3.2);
             let range = if i % 4 == 0 { 12.0 } else { rng.range(0.05, 9.9) as f32 };
             let (movable, obstacle, walked) = one_beam(grid, xy, yaw, range, true);

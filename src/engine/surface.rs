@@ -576,16 +576,17 @@ mod tests {
 
     #[test]
     fn a_free_run_stops_short_of_the_cell_it_ends_in() {
+        use crate::engine::likelihood::tests::{BEAM_GRID, beam_origin, one_beam_scan};
         // Beams without a return vote free through the cells they leave before R_L and not for
         // the cell R_L falls in, however the walk's length rounds against R_L.
-        let grid = GridSpec { min_x: -30.0, min_y: -20.0, cell_m: 1.0, width: 60, height: 40 };
+        let grid = BEAM_GRID;
         let mut rng = Rng::new(23);
         for _ in 0..5000 {
-            let xy = [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)];
+            let xy = beam_origin(&mut rng);
             let (yaw, r_l) = (rng.range(-3.2, 3.2), rng.range(0.5, 9.5));
             let lrs = LrsParams { max_range_m: r_l, reach_m: 30.0 };
             // Beyond the scanner's reach: no return.
-            let scan = crate::engine::likelihood::tests::one_beam_scan(yaw, 40.0);
+            let scan = one_beam_scan(yaw, 40.0);
             let (mut labeler, mut delta) = (Labeler::new(grid), DeltaBuilder::new());
             vote_scan(&mut labeler, &scan, xy, yaw, &lrs, &mut delta);
             let mut imp = crate::engine::layers::Impulses::new(grid.len());
