@@ -13,7 +13,7 @@
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
-use super::raster::{CellWalk, cell_coords, walk_segment};
+use super::raster::{CellWalk, cell_coords, for_each_crossed, walk_segment, well_inside};
 use super::window::{PositionLog, ScanPose};
 use crate::drill::Scan;
 use std::collections::HashMap;
@@ -201,6 +201,7 @@ impl Labeler {
         let r_l = lrs.max_range_m;
         // Every beam starts at the scanner: its cell coordinates once per scan.
         let origin = cell_coords(&grid, xy);
+        let origin_inside = well_inside(&grid, origin);
         for (range, d) in scan.ranges_m.iter().zip(&dirs) {
             let hit = match lrs.classify(range) {
                 Beam::Invalid => continue,
@@ -209,12 +210,32 @@ impl Labeler {
             };
             let cut = hit.is_finite() && !obstacle_to_range;
             let end = if cut { hit } else { r_l };
-            let b = [xy[0] + d[0] * end, xy[1] + d[1] * end];
-            let walk = CellWalk::new(&grid, origin, cell_coords(&grid, b));
-            // Movable: the cells the beam leaves before its surface, exit ≤ hit. A beam cut at
-            // its surface leaves the cell it ends in at its own end, hit up to rounding: that
-            // cell is the obstacle, so its exit is compared with the walk's length instead.
-            let free_below = if cut { walk.length_m() } else { hit.next_up() };
+            let b = cell_coords(&grid, [xy[0] + d[0] * end, xy[1] + d[1] * end]);
+            if origin_inside && well_inside(&grid, b) {
+                // Nearly every beam lies inside the grid: the cells of the walk below, taken as
+                // sets a column at a time. Movable: the cells before the surface (all of them to
+                // R_L when there is none). Obstacle: the cell that holds the surface, and by the
+                // paper's rule every cell after it to R_L.
+                let width = grid.width;
+                if !hit.is_finite() {
+                    for_each_crossed(width, origin, b, true, |cell| self.label_movable(cell, movable_ch));
+                } else if cut {
+                    for_each_crossed(width, origin, b, false, |cell| self.label_movable(cell, movable_ch));
+                    self.label_obstacle_full(grid.index(b[0] as usize, b[1] as usize), obstacle_ch);
+                } else {
+                    let h = cell_coords(&grid, [xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
+                    for_each_crossed(width, origin, h, false, |cell| self.label_movable(cell, movable_ch));
+                    for_each_crossed(width, h, b, true, |cell| self.label_obstacle_full(cell, obstacle_ch));
+                }
+                continue;
+            }
+            // A beam that leaves the grid: walked and clipped to it.
+            let walk = CellWalk::new(&grid, origin, b);
+            // Movable: the cells the beam leaves before its surface, exit ≤ hit. A beam whose
+            // walk ends at its surface (cut there, or a surface at R_L) leaves the cell it ends
+            // in at its own end, hit up to rounding: that cell is the obstacle, so its exit is
+            // compared with the walk's length instead.
+            let free_below = if hit.is_finite() && hit >= end { walk.length_m() } else { hit.next_up() };
             for (cell, _enter, exit) in walk {
                 if exit < free_below {
                     self.label_movable(cell, movable_ch);
@@ -334,7 +355,12 @@ pub(crate) mod tests {
         let end = if to_range { LRS.max_range_m } else { r };
         let b = [xy[0] + d[0] * end, xy[1] + d[1] * end];
         let walked = CellWalk::new(&grid, cell_coords(&grid, xy), cell_coords(&grid, b)).collect();
-        let cells = |labels: &[(usize, Channel)]| labels.iter().map(|&(c, _)| c).collect();
+        // Labels are sets: in cell order.
+        let cells = |labels: &[(usize, Channel)]| {
+            let mut cells: Vec<usize> = labels.iter().map(|&(c, _)| c).collect();
+            cells.sort_unstable();
+            cells
+        };
         (cells(&labeler.movable), cells(&labeler.obstacle), walked)
     }
 
@@ -354,7 +380,8 @@ pub(crate) mod tests {
             let hit_cell = grid.index_at([xy[0] + libm::cos(yaw) * r, xy[1] + libm::sin(yaw) * r]);
             let (&(last, _, last_exit), before) = walked.split_last().expect("a walk inside the grid visits cells");
             exits_at_or_below += usize::from(last_exit <= r);
-            let before: Vec<usize> = before.iter().map(|&(c, _, _)| c).collect();
+            let mut before: Vec<usize> = before.iter().map(|&(c, _, _)| c).collect();
+            before.sort_unstable();
             assert_eq!(Some(last), hit_cell, "the walk ends in the hit's cell ({xy:?}, {yaw}, {range})");
             assert_eq!(obstacle, vec![last], "obstacle: the hit's cell alone ({xy:?}, {yaw}, {range})");
             assert_eq!(movable, before, "movable: the cells before it ({xy:?}, {yaw}, {range})");
@@ -366,27 +393,53 @@ pub(crate) mod tests {
     #[test]
     fn a_beam_walked_to_the_range_is_obstacle_from_its_surface_on() {
         // The paper's rule: movable up to the hit, obstacle from the hit's cell to R_L; a beam
-        // with no return within R_L is movable all the way.
+        // with no return within R_L is movable all the way. A surface at R_L itself ends the
+        // walk, whose last exit is R_L only up to rounding: its cell is the obstacle all the
+        // same. Every third scanner anywhere on the grid, so that some beams leave it.
         let grid = BEAM_GRID;
         let mut rng = Rng::new(18);
-        for i in 0..20_000 {
-            let xy = beam_origin(&mut rng);
+        let mut at_range = 0;
+        for i in 0..30_000 {
+            let xy = if i % 3 == 2 { [rng.range(-29.9, 29.9), rng.range(-19.9, 19.9)] } else { beam_origin(&mut rng) };
             let yaw = rng.range(-3.2, 3.2);
-            let range = if i % 4 == 0 { 12.0 } else { rng.range(0.05, 9.9) as f32 };
+            let range = match i % 5 {
+                0 => 12.0,
+                1 => LRS.max_range_m as f32,
+                _ => rng.range(0.05, 9.9) as f32,
+            };
             let (movable, obstacle, walked) = one_beam(grid, xy, yaw, range, true);
             let walked: Vec<usize> = walked.iter().map(|&(c, _, _)| c).collect();
-            assert_eq!([movable, obstacle.clone()].concat(), walked, "movable cells, then obstacle ones");
+            let mut labelled = [movable, obstacle.clone()].concat();
+            labelled.sort_unstable();
+            let mut walked_set = walked.clone();
+            walked_set.sort_unstable();
+            assert_eq!(
+                labelled, walked_set,
+                "every walked cell movable or obstacle, none both ({xy:?}, {yaw}, {range})"
+            );
             if range > 10.0 {
                 assert!(obstacle.is_empty(), "no return: nothing is an obstacle ({xy:?}, {yaw})");
                 continue;
             }
             let r = f64::from(range);
             let hit_cell = grid.index_at([xy[0] + libm::cos(yaw) * r, xy[1] + libm::sin(yaw) * r]);
+            // Along the walk, the movable cells come first and the obstacle ones from the hit on.
+            let first_obstacle = walked.iter().position(|c| obstacle.binary_search(c).is_ok());
             assert_eq!(
-                obstacle.first().copied(),
+                first_obstacle.map(|k| walked[k]),
                 hit_cell,
                 "the hit's cell is the first obstacle ({xy:?}, {yaw}, {range})"
             );
+            if let Some(k) = first_obstacle {
+                let to_range = &walked[k..];
+                assert!(
+                    to_range.iter().all(|c| obstacle.binary_search(c).is_ok()),
+                    "obstacle from the hit to R_L ({xy:?}, {yaw}, {range})"
+                );
+                at_range += usize::from(to_range.len() == 1 && f64::from(range) == LRS.max_range_m);
+            }
         }
+        // Surfaces at R_L whose cell the walk ends in came up.
+        assert!(at_range > 1000, "{at_range} surfaces at R_L");
     }
 }

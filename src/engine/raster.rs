@@ -104,10 +104,8 @@ impl CellWalk {
         // Clip the parameter range t ∈ [0, 1] to the grid rectangle (Liang-Barsky). When both
         // ends lie inside by a margin that rounding cannot eat (1e-6 cells), clipping leaves
         // [0, 1] exactly, so its four divisions are skipped.
-        const MARGIN: f64 = 1e-6;
-        let inside = |u: f64, v: f64| u >= MARGIN && v >= MARGIN && u <= w - MARGIN && v <= h - MARGIN;
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        let clipped = !(inside(u0, v0) && inside(u1, v1));
+        let clipped = !(well_inside(grid, a) && well_inside(grid, b));
         if clipped {
             for (p, q) in [(-du, u0), (du, w - u0), (-dv, v0), (dv, h - v0)] {
                 if p == 0.0 {
@@ -185,6 +183,66 @@ impl Iterator for CellWalk {
             self.left = 0;
         }
         Some(item)
+    }
+}
+
+/// Points this far inside the grid's edges (in cells) need no clipping: [`CellWalk::new`] skips
+/// it for them, and [`for_each_crossed`] takes only them.
+const MARGIN_CELLS: f64 = 1e-6;
+
+/// Whether a point in cell coordinates lies inside the grid by [`MARGIN_CELLS`].
+#[inline]
+pub fn well_inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
+    let [u, v] = uv;
+    u >= MARGIN_CELLS
+        && v >= MARGIN_CELLS
+        && u <= grid.width as f64 - MARGIN_CELLS
+        && v <= grid.height as f64 - MARGIN_CELLS
+}
+
+/// Calls `f` with every cell the segment a→b passes through, for a segment whose ends (in
+/// cell coordinates) are [`well_inside`] the grid; `to_end: false` leaves out the cell that
+/// holds b. These are the cells of [`CellWalk`] as a set: not in the order along the segment,
+/// and a cell may come twice. (Where the segment passes within rounding of a cell corner, the
+/// two may disagree on which of the corner's cells it crosses.)
+///
+/// It steps one column at a time along the segment's major axis, where the segment crosses at
+/// most two cells (the rows it holds at the column's two sides), and visits both: no branch
+/// on which axis the segment crosses next, the walk's unpredictable one, for callers that
+/// want sets and draw segments by the million (the scan labels).
+#[inline]
+pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mut f: impl FnMut(usize)) {
+    debug_assert!(a.iter().chain(&b).all(|c| *c >= MARGIN_CELLS), "{a:?} → {b:?} is not inside the grid");
+    let w = width as i64;
+    // (major, minor) coordinates and their strides in the cell index. Both ends are positive,
+    // so truncation is the floor.
+    let (ma, na, mb, nb, sm, sn) = if (b[0] - a[0]).abs() >= (b[1] - a[1]).abs() {
+        (a[0], a[1], b[0], b[1], 1, w)
+    } else {
+        (a[1], a[0], b[1], b[0], w, 1)
+    };
+    let (c0, c1) = (ma as i64, mb as i64);
+    let step = if c1 >= c0 { 1 } else { -1 };
+    // The minor coordinate at the side a column is left by: c + 1 going up, c going down.
+    let slope = (nb - na) / (mb - ma);
+    let first_side = if step > 0 { c0 + 1 } else { c0 };
+    let mut n_in = na;
+    let mut c = c0;
+    for k in 0..(c1 - c0).abs() {
+        let n_out = na + ((first_side + k * step) as f64 - ma) * slope;
+        f((c * sm + n_in as i64 * sn) as usize);
+        f((c * sm + n_out as i64 * sn) as usize);
+        n_in = n_out;
+        c += step;
+    }
+    // The last column: the row it is entered in, and the cell that holds b.
+    let entered = (c * sm + n_in as i64 * sn) as usize;
+    let end = (c * sm + nb as i64 * sn) as usize;
+    if entered != end {
+        f(entered);
+    }
+    if to_end {
+        f(end);
     }
 }
 
@@ -319,6 +377,42 @@ mod tests {
                     .map(|(c, e, x)| (c, e.to_bits(), x.to_bits()))
                     .collect();
                 assert_eq!(fast, plain_walk(&g, a, b), "{a:?} → {b:?} at {cell_m} m");
+            }
+        }
+    }
+
+    #[test]
+    fn the_cells_crossed_are_the_walks_as_a_set() {
+        // Long and short segments inside the grid at any angle, a point, and cell sides that
+        // are and are not powers of two; with and without the cell that holds the far end.
+        let mut rng = crate::rng::Rng::new(6);
+        for cell_m in [1.0, 0.5, 0.3] {
+            let g = GridSpec { min_x: -3.7, min_y: 2.1, cell_m, width: 37, height: 23 };
+            let (w, h) = (37.0 * cell_m, 23.0 * cell_m);
+            for i in 0..20_000 {
+                let mut p = || [g.min_x + rng.range(0.001 * w, 0.999 * w), g.min_y + rng.range(0.001 * h, 0.999 * h)];
+                let a = p();
+                let b = match i % 4 {
+                    1 => [a[0] + rng.range(-1.5, 1.5) * cell_m, a[1] + rng.range(-1.5, 1.5) * cell_m],
+                    2 => a,
+                    _ => p(),
+                };
+                let (ua, ub) = (cell_coords(&g, a), cell_coords(&g, b));
+                if !well_inside(&g, ub) {
+                    continue;
+                }
+                let walked: Vec<usize> = CellWalk::new(&g, ua, ub).map(|(c, _, _)| c).collect();
+                let end = g.index(ub[0] as usize, ub[1] as usize);
+                assert_eq!(walked.last(), Some(&end), "the walk ends in the cell that holds b");
+                for to_end in [true, false] {
+                    let mut got = Vec::new();
+                    for_each_crossed(g.width, ua, ub, to_end, |c| got.push(c));
+                    got.sort_unstable();
+                    got.dedup();
+                    let mut want: Vec<usize> = walked.iter().copied().filter(|&c| to_end || c != end).collect();
+                    want.sort_unstable();
+                    assert_eq!(got, want, "{a:?} → {b:?} at {cell_m} m, to the end: {to_end}");
+                }
             }
         }
     }

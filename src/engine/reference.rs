@@ -320,11 +320,12 @@ impl ReferenceEngine {
                     let end = if cut { d_h } else { lrs.max_range_m };
                     let b = [pose.xy[0] + d[0] * end, pose.xy[1] + d[1] * end];
                     let walk = CellWalk::new(&grid, cell_coords(&grid, pose.xy), cell_coords(&grid, b));
-                    // Cut at its surface, the beam ends in the obstacle cell: the one it leaves
-                    // at the walk's end.
+                    // A beam whose walk ends at its surface (cut there, or a surface at R_L)
+                    // ends in the obstacle cell: the one it leaves at the walk's end.
+                    let ends_at_surface = d_h.is_finite() && d_h >= end;
                     let length_m = walk.length_m();
                     for (cell, _, exit) in walk {
-                        let movable = if cut { exit < length_m } else { exit <= d_h };
+                        let movable = if ends_at_surface { exit < length_m } else { exit <= d_h };
                         if movable {
                             log.movable(cell, movable_ch);
                         } else {
