@@ -206,10 +206,11 @@ pub fn well_inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
 /// and a cell may come twice. (Where the segment passes within rounding of a cell corner, the
 /// two may disagree on which of the corner's cells it crosses.)
 ///
-/// It steps one column at a time along the segment's major axis, where the segment crosses at
-/// most two cells (the rows it holds at the column's two sides), and visits both: no branch
-/// on which axis the segment crosses next, the walk's unpredictable one, for callers that
-/// want sets and draw segments by the million (the scan labels).
+/// It steps one column at a time along the segment's major axis, where the segment (no steeper
+/// than 45° against that axis) crosses at most two cells, in the rows it holds at the column's
+/// two sides, and visits both: no branch on which axis the segment crosses next, the walk's
+/// unpredictable one, for callers that want sets and draw segments by the million (the scan
+/// labels).
 #[inline]
 pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mut f: impl FnMut(usize)) {
     debug_assert!(a.iter().chain(&b).all(|c| *c >= MARGIN_CELLS), "{a:?} → {b:?} is not inside the grid");
@@ -223,8 +224,9 @@ pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mu
     };
     let (c0, c1) = (ma as i64, mb as i64);
     let step = if c1 >= c0 { 1 } else { -1 };
-    // The minor coordinate at the side a column is left by: c + 1 going up, c going down.
     let slope = (nb - na) / (mb - ma);
+    // A column c is left at its side c + 1 going up, at c going down; n_out is the minor
+    // coordinate there.
     let first_side = if step > 0 { c0 + 1 } else { c0 };
     let mut n_in = na;
     let mut c = c0;
