@@ -322,6 +322,12 @@ pub(crate) mod tests {
         [rng.range(-15.0, 15.0), rng.range(-8.0, 8.0)]
     }
 
+    /// A scanner up to 5 m west of [`BEAM_GRID`], facing into it (within 70° of east), so that
+    /// its beams are clipped to the grid and labelled by the walk.
+    fn west_of_grid(rng: &mut Rng) -> ([f64; 2], f64) {
+        ([rng.range(-35.0, -30.01), rng.range(-15.0, 15.0)], rng.range(-1.2, 1.2))
+    }
+
     /// A scan of one beam along the heading, of `range_m`.
     pub(crate) fn one_beam_scan(yaw_rad: f64, range_m: f32) -> Scan {
         Scan {
@@ -367,26 +373,36 @@ pub(crate) mod tests {
     #[test]
     fn a_beam_cut_at_its_surface_makes_the_cell_it_ends_in_the_obstacle() {
         // The occupancy-grid rule: the cells before the hit are free and the hit's cell is
-        // occupied, however the walk's length rounds against the range (about half the time
-        // it comes out at or below it). Hits well inside the grid, at any angle.
+        // occupied. Beams inside the grid at any angle (labelled by columns), and every other
+        // one from a scanner outside it (labelled by the clipped walk, whose last exit comes
+        // out at or below the range about half the time).
         let grid = BEAM_GRID;
         let mut rng = Rng::new(17);
         let mut exits_at_or_below = 0;
-        for _ in 0..20_000 {
-            let xy = beam_origin(&mut rng);
-            let (yaw, range) = (rng.range(-3.2, 3.2), rng.range(0.05, 9.9) as f32);
+        for i in 0..20_000 {
+            let outside = i % 2 == 1;
+            let (xy, yaw) =
+                if outside { west_of_grid(&mut rng) } else { (beam_origin(&mut rng), rng.range(-3.2, 3.2)) };
+            let range = rng.range(0.05, 9.9) as f32;
             let (movable, obstacle, walked) = one_beam(grid, xy, yaw, range, false);
             let r = f64::from(range);
             let hit_cell = grid.index_at([xy[0] + libm::cos(yaw) * r, xy[1] + libm::sin(yaw) * r]);
-            let (&(last, _, last_exit), before) = walked.split_last().expect("a walk inside the grid visits cells");
-            exits_at_or_below += usize::from(last_exit <= r);
-            let mut before: Vec<usize> = before.iter().map(|&(c, _, _)| c).collect();
-            before.sort_unstable();
+            let mut cells: Vec<usize> = walked.iter().map(|&(c, _, _)| c).collect();
+            let Some(&(last, _, last_exit)) = walked.last().filter(|_| hit_cell.is_some()) else {
+                // The surface lies outside the grid: what the beam crosses of it is free.
+                cells.sort_unstable();
+                assert!(obstacle.is_empty(), "no obstacle without the hit's cell ({xy:?}, {yaw}, {range})");
+                assert_eq!(movable, cells, "movable: all it crosses ({xy:?}, {yaw}, {range})");
+                continue;
+            };
+            exits_at_or_below += usize::from(outside && last_exit <= r);
+            cells.pop();
+            cells.sort_unstable();
             assert_eq!(Some(last), hit_cell, "the walk ends in the hit's cell ({xy:?}, {yaw}, {range})");
             assert_eq!(obstacle, vec![last], "obstacle: the hit's cell alone ({xy:?}, {yaw}, {range})");
-            assert_eq!(movable, before, "movable: the cells before it ({xy:?}, {yaw}, {range})");
+            assert_eq!(movable, cells, "movable: the cells before it ({xy:?}, {yaw}, {range})");
         }
-        // The case the rule is for came up.
+        // The case the walk's rule is for came up.
         assert!(exits_at_or_below > 1000, "the hit's cell left at or below the range {exits_at_or_below} times");
     }
 
@@ -395,13 +411,17 @@ pub(crate) mod tests {
         // The paper's rule: movable up to the hit, obstacle from the hit's cell to R_L; a beam
         // with no return within R_L is movable all the way. A surface at R_L itself ends the
         // walk, whose last exit is R_L only up to rounding: its cell is the obstacle all the
-        // same. Every third scanner anywhere on the grid, so that some beams leave it.
+        // same. One scanner in six anywhere on the grid, so that some beams leave it, and one in
+        // six outside it, so that the clipped walk labels them.
         let grid = BEAM_GRID;
         let mut rng = Rng::new(18);
-        let mut at_range = 0;
+        let (mut at_range, mut at_range_clipped) = (0, 0);
         for i in 0..30_000 {
-            let xy = if i % 3 == 2 { [rng.range(-29.9, 29.9), rng.range(-19.9, 19.9)] } else { beam_origin(&mut rng) };
-            let yaw = rng.range(-3.2, 3.2);
+            let (xy, yaw) = match i % 6 {
+                2 => ([rng.range(-29.9, 29.9), rng.range(-19.9, 19.9)], rng.range(-3.2, 3.2)),
+                5 => west_of_grid(&mut rng),
+                _ => (beam_origin(&mut rng), rng.range(-3.2, 3.2)),
+            };
             let range = match i % 5 {
                 0 => 12.0,
                 1 => LRS.max_range_m as f32,
@@ -423,23 +443,31 @@ pub(crate) mod tests {
             }
             let r = f64::from(range);
             let hit_cell = grid.index_at([xy[0] + libm::cos(yaw) * r, xy[1] + libm::sin(yaw) * r]);
-            // Along the walk, the movable cells come first and the obstacle ones from the hit on.
+            // Along the walk, the movable cells come first and the obstacle ones from the hit on
+            // (a hit outside the grid is before it, or beyond it, or to the side).
             let first_obstacle = walked.iter().position(|c| obstacle.binary_search(c).is_ok());
-            assert_eq!(
-                first_obstacle.map(|k| walked[k]),
-                hit_cell,
-                "the hit's cell is the first obstacle ({xy:?}, {yaw}, {range})"
-            );
+            if hit_cell.is_some() {
+                assert_eq!(
+                    first_obstacle.map(|k| walked[k]),
+                    hit_cell,
+                    "the hit's cell is the first obstacle ({xy:?}, {yaw}, {range})"
+                );
+            }
             if let Some(k) = first_obstacle {
                 let to_range = &walked[k..];
                 assert!(
                     to_range.iter().all(|c| obstacle.binary_search(c).is_ok()),
                     "obstacle from the hit to R_L ({xy:?}, {yaw}, {range})"
                 );
-                at_range += usize::from(to_range.len() == 1 && f64::from(range) == LRS.max_range_m);
+                let surface_at_range = to_range.len() == 1 && f64::from(range) == LRS.max_range_m;
+                at_range += usize::from(surface_at_range);
+                at_range_clipped += usize::from(surface_at_range && i % 6 == 5);
             }
         }
-        // Surfaces at R_L whose cell the walk ends in came up.
-        assert!(at_range > 1000, "{at_range} surfaces at R_L");
+        // Surfaces at R_L whose cell the walk ends in came up, also from outside the grid.
+        assert!(
+            at_range > 1000 && at_range_clipped > 200,
+            "{at_range} surfaces at R_L, {at_range_clipped} of them clipped"
+        );
     }
 }

@@ -204,7 +204,9 @@ pub fn well_inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
 /// cell coordinates) are [`well_inside`] the grid; `to_end: false` leaves out the cell that
 /// holds b. These are the cells of [`CellWalk`] as a set: not in the order along the segment,
 /// and a cell may come twice. (Where the segment passes within rounding of a cell corner, the
-/// two may disagree on which of the corner's cells it crosses.)
+/// two may disagree on which of the corner's cells it crosses; where b lies exactly on a cell
+/// side, the cell that holds b is the one the floor gives, which a segment arriving from the
+/// lower side only touches at b and the walk leaves out.)
 ///
 /// It steps one column at a time along the segment's major axis, where the segment (no steeper
 /// than 45° against that axis) crosses at most two cells, in the rows it holds at the column's
