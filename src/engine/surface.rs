@@ -270,10 +270,19 @@ fn search(
     // Each coarse pose with its log posterior, or the bound below the best so far that ended it.
     let mut coarse: Vec<([f64; 2], f64, Result<f64, f64>)> = Vec::new();
     let mut centre = ([0.0, 0.0], 0.0, exact(score_with(coarse_hits.get(0.0), [0.0, 0.0], f64::NEG_INFINITY)));
+    let unmoved = centre;
+    // The same pose, bit for bit, scores the same: the first pose's score is not computed again.
+    let same = |a: ([f64; 2], f64), b: ([f64; 2], f64)| {
+        a.0[0].to_bits() == b.0[0].to_bits() && a.0[1].to_bits() == b.0[1].to_bits() && a.1.to_bits() == b.1.to_bits()
+    };
     for &dx in &steps(max_shift, coarse_step) {
         for &dy in &steps(max_shift, coarse_step) {
             for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
-                let s = score_with(coarse_hits.get(dt), [dx, dy], centre.2.0);
+                let s = if same(([dx, dy], dt), (unmoved.0, unmoved.1)) {
+                    Ok(unmoved.2)
+                } else {
+                    score_with(coarse_hits.get(dt), [dx, dy], centre.2.0)
+                };
                 coarse.push(([dx, dy], dt, s.map(|s| s.0)));
                 if let Ok(s) = s
                     && s.0 > centre.2.0
@@ -290,6 +299,10 @@ fn search(
             for t in -1..=1 {
                 let shift = [centre.0[0] + i as f64 * fine, centre.0[1] + j as f64 * fine];
                 let turn = centre.1 + t as f64 * fine_turn;
+                // The centre itself is the best so far already.
+                if same((shift, turn), (centre.0, centre.1)) {
+                    continue;
+                }
                 if let Ok(s) = score_with(fine_hits.get(turn), shift, best.2.0)
                     && s.0 > best.2.0
                 {
@@ -301,24 +314,40 @@ fn search(
     let (shift, turn, (log_post, agreement)) = best;
     // A pose is only trusted when it is clearly better than every pose well away from it: a
     // straight wall, or two similar walls, fit many poses equally and say nothing about which.
-    // The strongest coarse pose well away from the best, re-scored with every normal. Poses
-    // whose coarse pass was given up on are scored now if their bound could beat the strongest
-    // scored one; the others are below it.
+    // The strongest coarse pose well away from the best (the last of equals in the coarse
+    // order), re-scored with every normal. Poses whose coarse pass was given up on are scored
+    // now if their bound could reach the strongest so far, and given up on again once they
+    // cannot: a pose given up on is below the floor, so it could not be the strongest.
     let far = |s: &[f64; 2]| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m;
-    let strongest =
-        coarse.iter().filter_map(|(s, _, v)| if far(s) { v.ok() } else { None }).fold(f64::NEG_INFINITY, f64::max);
-    let rival = coarse
-        .iter()
-        .filter(|(s, _, _)| far(s))
-        .filter_map(|&(s, t, v)| match v {
-            Ok(v) => Some((s, t, v)),
-            Err(bound) if bound >= strongest => {
-                score_with(coarse_hits.get(t), s, f64::NEG_INFINITY).ok().map(|v| (s, t, v.0))
-            }
-            Err(_) => None,
-        })
-        .max_by(|a, b| a.2.total_cmp(&b.2))
-        .map_or(f64::NEG_INFINITY, |(s, t, _)| exact(score_with(fine_hits.get(t), s, f64::NEG_INFINITY)).0);
+    let mut strongest: Option<(usize, f64)> = None;
+    let stronger = |i: usize, v: f64, than: Option<(usize, f64)>| {
+        than.is_none_or(|(j, u)| v.total_cmp(&u).then(i.cmp(&j)) == std::cmp::Ordering::Greater)
+    };
+    for (i, (s, _, v)) in coarse.iter().enumerate() {
+        if let Ok(v) = *v
+            && far(s)
+            && stronger(i, v, strongest)
+        {
+            strongest = Some((i, v));
+        }
+    }
+    for (i, &(s, t, v)) in coarse.iter().enumerate() {
+        let Err(bound) = v else { continue };
+        // (A NaN score, from degenerate parameters, gives no floor: every pose is scored, and
+        // the total order decides.)
+        let floor = strongest.map_or(f64::NEG_INFINITY, |(_, u)| if u.is_nan() { f64::NEG_INFINITY } else { u });
+        if far(&s)
+            && bound >= floor
+            && let Ok((v, _)) = score_with(coarse_hits.get(t), s, floor)
+            && stronger(i, v, strongest)
+        {
+            strongest = Some((i, v));
+        }
+    }
+    let rival = strongest.map_or(f64::NEG_INFINITY, |(i, _)| {
+        let (s, t, _) = coarse[i];
+        exact(score_with(fine_hits.get(t), s, f64::NEG_INFINITY)).0
+    });
     let margin = log_post - rival;
     let placed = (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement));
     (placed, [log_post, rival], scored)
