@@ -468,12 +468,27 @@ impl Engine {
             None => self.scales(&self.head),
         };
 
+        // The beams that give normals in each log's middle scan, which the weight filter scores
+        // and the placement search again (for every second log of a window).
+        let candidates: Vec<Option<normals::NormalCandidates>> = if method.adaptive() && prior.is_some() {
+            window
+                .lrs
+                .iter()
+                .map(|log| {
+                    let pose = log.scans.get(log.scans.len() / 2)?;
+                    Some(normals::NormalCandidates::new(drill.scans.get(pose.scan)?, &self.config.lrs))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+
         // Weights W^k: estimated from this window's logs against the map through k − 1.
         let (mut out_est, mut in_est) = (self.outdoor.last(), self.indoor.last());
         if method.adaptive()
             && let Some(prior) = prior
         {
-            let (ev_out, ev_in) = self.evidence(drill, window, prior, &prior_scales, &prior_indoor_scales);
+            let (ev_out, ev_in) = self.evidence(drill, window, &candidates, prior, &prior_scales, &prior_indoor_scales);
             out_est = self.outdoor.update(&ev_out);
             in_est = self.indoor.update(&ev_in);
         }
@@ -486,7 +501,7 @@ impl Engine {
             } else {
                 method.fixed_weights(&self.head)
             };
-            placements = self.place_scans(drill, window, prior, &w, &wi);
+            placements = self.place_scans(drill, window, &candidates, prior, &w, &wi);
         }
         self.prior = prior_state;
         PendingWindow { k, out_est, in_est, placements, next_node: 0 }
@@ -534,22 +549,23 @@ impl Engine {
         }
     }
 
-    /// The evidence window k offers the outdoor and the indoor filter.
+    /// The evidence window k offers the outdoor and the indoor filter; `candidates` are the
+    /// normals' beams of each LRS log's middle scan, by log.
     fn evidence(
         &mut self,
         drill: &Drill,
         window: &Window,
+        candidates: &[Option<normals::NormalCandidates>],
         prior: &LayerSet,
         scales: &[f64; 4],
         indoor_scales: &[f64; 2],
     ) -> (Evidence, Evidence) {
         let (mut out, mut ind) = (Evidence::default(), Evidence::default());
-        let lrs = self.config.lrs;
         let per_scan = self.config.filter.hits_per_scan;
-        for log in &window.lrs {
+        for (log, candidates) in window.lrs.iter().zip(candidates) {
             let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
-            let Some(scan) = drill.scans.get(pose.scan) else { continue };
-            for h in normals::scan_normals(scan, pose.yaw_rad, &lrs, per_scan) {
+            let (Some(scan), Some(candidates)) = (drill.scans.get(pose.scan), candidates) else { continue };
+            for h in candidates.normals(scan, pose.yaw_rad, per_scan) {
                 let p = [pose.xy[0] + h.rel[0], pose.xy[1] + h.rel[1]];
                 let normal = [h.normal[0] as f32, h.normal[1] as f32];
                 let (layers_used, sc, target): (&[Layer], &[f64], &mut Evidence) = if pose.indoor {
@@ -654,11 +670,14 @@ impl Engine {
     }
 
     /// Places one scan per scanning node of the window (of the nodes whose turn it is, see
-    /// `SurfaceParams::every_windows`) on the map of `prior` with weights `w`, `wi` (Section IV-D).
+    /// `SurfaceParams::every_windows`) on the map of `prior` with weights `w`, `wi` (Section IV-D);
+    /// `candidates` are the normals' beams of the LRS logs' middle scans where the weight filter
+    /// found them already (by log, or none).
     fn place_scans(
         &mut self,
         drill: &Drill,
         window: &Window,
+        candidates: &[Option<normals::NormalCandidates>],
         prior: &LayerSet,
         w: &WeightSet,
         wi: &IndoorWeightSet,
@@ -668,7 +687,7 @@ impl Engine {
         let grid = self.config.grid;
         let mut scans = Vec::new();
         let every = params.every_windows.max(1);
-        for log in &window.lrs {
+        for (i, log) in window.lrs.iter().enumerate() {
             if !(window.k + log.node as usize).is_multiple_of(every) {
                 continue;
             }
@@ -677,7 +696,10 @@ impl Engine {
                 continue;
             }
             let Some(scan) = drill.scans.get(pose.scan) else { continue };
-            let normals = normals::scan_normals(scan, pose.yaw_rad, &self.config.lrs, params.hits_per_scan);
+            let normals = match candidates.get(i) {
+                Some(Some(c)) => c.normals(scan, pose.yaw_rad, params.hits_per_scan),
+                _ => normals::scan_normals(scan, pose.yaw_rad, &self.config.lrs, params.hits_per_scan),
+            };
             scans.push((log.node, pose, normals));
         }
         if scans.is_empty() {

@@ -26,7 +26,15 @@ pub fn on_one_surface(r: f64, ra: f64, rb: f64) -> bool {
     (ra - r).abs() <= jump && (rb - r).abs() <= jump
 }
 
-/// The normals of a scan's hits, at most `max_count` of them spread evenly over the scan.
+/// The normals of a scan's hits, at most `max_count` of them spread evenly over the scan:
+/// [`NormalCandidates::normals`] of the scan's [`NormalCandidates`].
+pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
+    NormalCandidates::new(scan, lrs).normals(scan, yaw_rad, max_count)
+}
+
+/// The beams of a scan that give a normal, found from its ranges once, for callers that take
+/// normals of one scan more than once (the weight filter and the placement search of a window
+/// both score its middle scans).
 ///
 /// Which beams give a normal depends on the ranges alone (a hit between two hits without a
 /// depth jump), except for the test that the two neighbours are distinct points, which holds
@@ -34,59 +42,80 @@ pub fn on_one_surface(r: f64, ra: f64, rb: f64) -> bool {
 /// step below). Then only the chosen normals and their neighbours need a sine and a cosine:
 /// about 120 beams of a 1081-beam scan instead of all of them. Otherwise every beam is
 /// computed, as the definition says; both give the same normals bit for bit.
-pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
-    let ranges = scan.ranges_m.to_vec();
-    let n = ranges.len();
-    let range = |j: usize| match lrs.classify(ranges[j]) {
-        Beam::Hit(r) => Some(r),
-        _ => None,
-    };
-    let point = |j: usize, r: f64| {
-        let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-        [r * libm::cos(a), r * libm::sin(a)]
-    };
-    // Beams with a hit on either side and no depth jump, and whether their neighbours are
-    // surely distinct: two beam steps apart, |b − a| ≥ 2·min(r_a, r_b)·sin(step), which is at
-    // least 1.8·min(r)·step for a step up to 0.75 rad; with min(r)·step ≥ 1e-6 m that is far
-    // above the 1e-9 m the definition tests (the points carry rounding of about 1e-15 m).
-    let step = scan.angle_step_rad.abs();
-    let mut candidates = Vec::new();
-    let mut resolved = step.is_finite() && step <= 0.75;
-    for j in 1..n.saturating_sub(1) {
-        let (Some(r), Some(ra), Some(rb)) = (range(j), range(j - 1), range(j + 1)) else { continue };
-        if !on_one_surface(r, ra, rb) {
-            continue;
+#[derive(Clone, Debug)]
+pub struct NormalCandidates {
+    /// (beam, its range, its neighbours' ranges) of the beams with a hit on either side and no
+    /// depth jump.
+    beams: Vec<(usize, f64, f64, f64)>,
+    /// Whether every candidate's neighbours are surely distinct points.
+    resolved: bool,
+}
+
+impl NormalCandidates {
+    pub fn new(scan: &Scan, lrs: &LrsParams) -> NormalCandidates {
+        // Each beam's surface within R_L, classified once.
+        let hits: Vec<Option<f64>> = scan
+            .ranges_m
+            .iter()
+            .map(|r| match lrs.classify(r) {
+                Beam::Hit(r) => Some(r),
+                _ => None,
+            })
+            .collect();
+        // Beams with a hit on either side and no depth jump, and whether their neighbours are
+        // surely distinct: two beam steps apart, |b − a| ≥ 2·min(r_a, r_b)·sin(step), which is
+        // at least 1.8·min(r)·step for a step up to 0.75 rad; with min(r)·step ≥ 1e-6 m that is
+        // far above the 1e-9 m the definition tests (the points carry rounding of about
+        // 1e-15 m).
+        let step = scan.angle_step_rad.abs();
+        let mut beams = Vec::new();
+        let mut resolved = step.is_finite() && step <= 0.75;
+        for (j, w) in hits.windows(3).enumerate() {
+            let (Some(ra), Some(r), Some(rb)) = (w[0], w[1], w[2]) else { continue };
+            if !on_one_surface(r, ra, rb) {
+                continue;
+            }
+            resolved &= ra.min(rb) * step >= 1e-6;
+            beams.push((j + 1, r, ra, rb));
         }
-        resolved &= ra.min(rb) * step >= 1e-6;
-        candidates.push((j, r, ra, rb));
+        NormalCandidates { beams, resolved }
     }
-    let normal = |&(j, r, ra, rb): &(usize, f64, f64, f64)| -> Option<HitNormal> {
-        let (p, a, b) = (point(j, r), point(j - 1, ra), point(j + 1, rb));
-        let t = [b[0] - a[0], b[1] - a[1]];
-        let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
-        if len < 1e-9 {
-            return None;
-        }
-        let mut nrm = [-t[1] / len, t[0] / len];
-        // Face the scanner, which sits at the origin of `rel`.
-        if nrm[0] * p[0] + nrm[1] * p[1] > 0.0 {
-            nrm = [-nrm[0], -nrm[1]];
-        }
-        Some(HitNormal { rel: p, normal: nrm })
-    };
-    let pick = |count: usize| -> Vec<usize> {
-        if count > max_count && max_count > 0 {
-            let stride = count as f64 / max_count as f64;
-            (0..max_count).map(|i| (i as f64 * stride) as usize).collect()
+
+    /// The normals of the scan these were found in, turned to heading `yaw_rad`: at most
+    /// `max_count` of them spread evenly over the scan.
+    pub fn normals(&self, scan: &Scan, yaw_rad: f64, max_count: usize) -> Vec<HitNormal> {
+        let point = |j: usize, r: f64| {
+            let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+            [r * libm::cos(a), r * libm::sin(a)]
+        };
+        let normal = |&(j, r, ra, rb): &(usize, f64, f64, f64)| -> Option<HitNormal> {
+            let (p, a, b) = (point(j, r), point(j - 1, ra), point(j + 1, rb));
+            let t = [b[0] - a[0], b[1] - a[1]];
+            let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+            if len < 1e-9 {
+                return None;
+            }
+            let mut nrm = [-t[1] / len, t[0] / len];
+            // Face the scanner, which sits at the origin of `rel`.
+            if nrm[0] * p[0] + nrm[1] * p[1] > 0.0 {
+                nrm = [-nrm[0], -nrm[1]];
+            }
+            Some(HitNormal { rel: p, normal: nrm })
+        };
+        let pick = |count: usize| -> Vec<usize> {
+            if count > max_count && max_count > 0 {
+                let stride = count as f64 / max_count as f64;
+                (0..max_count).map(|i| (i as f64 * stride) as usize).collect()
+            } else {
+                (0..count).collect()
+            }
+        };
+        if self.resolved {
+            pick(self.beams.len()).into_iter().filter_map(|i| normal(&self.beams[i])).collect()
         } else {
-            (0..count).collect()
+            let all: Vec<HitNormal> = self.beams.iter().filter_map(normal).collect();
+            pick(all.len()).into_iter().map(|i| all[i]).collect()
         }
-    };
-    if resolved {
-        pick(candidates.len()).into_iter().filter_map(|i| normal(&candidates[i])).collect()
-    } else {
-        let all: Vec<HitNormal> = candidates.iter().filter_map(normal).collect();
-        pick(all.len()).into_iter().map(|i| all[i]).collect()
     }
 }
 
