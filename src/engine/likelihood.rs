@@ -13,7 +13,9 @@
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
-use super::raster::{CellWalk, cell_coords, for_each_crossed, walk_segment, well_inside};
+use super::raster::{
+    CellWalk, cell_coords, cell_coords_with, for_each_crossed, pow2_reciprocal, walk_segment, well_inside,
+};
 use super::window::{PositionLog, ScanPose};
 use crate::drill::Scan;
 use std::collections::HashMap;
@@ -201,6 +203,7 @@ impl Labeler {
         let r_l = lrs.max_range_m;
         // Every beam starts at the scanner: its cell coordinates once per scan.
         let origin = cell_coords(&grid, xy);
+        let inv = pow2_reciprocal(grid.cell_m);
         let origin_inside = well_inside(&grid, origin);
         for (range, d) in scan.ranges_m.iter().zip(&dirs) {
             let hit = match lrs.classify(range) {
@@ -210,7 +213,7 @@ impl Labeler {
             };
             let cut = hit.is_finite() && !obstacle_to_range;
             let end = if cut { hit } else { r_l };
-            let b = cell_coords(&grid, [xy[0] + d[0] * end, xy[1] + d[1] * end]);
+            let b = cell_coords_with(&grid, inv, [xy[0] + d[0] * end, xy[1] + d[1] * end]);
             if origin_inside && well_inside(&grid, b) {
                 // Nearly every beam lies inside the grid: the cells of the walk below, taken as
                 // sets a column at a time. Movable: the cells before the surface (all of them to
@@ -223,7 +226,7 @@ impl Labeler {
                     for_each_crossed(width, origin, b, false, |cell| self.label_movable(cell, movable_ch));
                     self.label_obstacle_full(grid.index(b[0] as usize, b[1] as usize), obstacle_ch);
                 } else {
-                    let h = cell_coords(&grid, [xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
+                    let h = cell_coords_with(&grid, inv, [xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
                     for_each_crossed(width, origin, h, false, |cell| self.label_movable(cell, movable_ch));
                     for_each_crossed(width, h, b, true, |cell| self.label_obstacle_full(cell, obstacle_ch));
                 }

@@ -12,7 +12,14 @@ use super::grid::GridSpec;
 /// for a power-of-two cell side it multiplies by the (exact) reciprocal instead of dividing.
 #[inline]
 pub fn cell_coords(grid: &GridSpec, xy: [f64; 2]) -> [f64; 2] {
-    match pow2_reciprocal(grid.cell_m) {
+    cell_coords_with(grid, pow2_reciprocal(grid.cell_m), xy)
+}
+
+/// [`cell_coords`] with the grid's [`pow2_reciprocal`] found once, for callers that convert
+/// many points (the ends of every beam of a scan).
+#[inline]
+pub fn cell_coords_with(grid: &GridSpec, inv: Option<f64>, xy: [f64; 2]) -> [f64; 2] {
+    match inv {
         Some(inv) => [(xy[0] - grid.min_x) * inv, (xy[1] - grid.min_y) * inv],
         None => grid.cell_from_world(xy),
     }
