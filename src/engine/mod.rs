@@ -589,7 +589,7 @@ impl Engine {
                     target.hits.push(e);
                 }
             }
-            self.beam_evidence(scan, pose, prior, scales, indoor_scales, &mut out, &mut ind);
+            self.beam_evidence(scan, candidates.ranges(), pose, prior, scales, indoor_scales, &mut out, &mut ind);
         }
         let mut links: Vec<(&window::Link, [f64; 2])> =
             window.comms.iter().flat_map(|c| c.links.iter().map(move |l| (l, c.from))).collect();
@@ -622,11 +622,13 @@ impl Engine {
         (out, ind)
     }
 
-    /// Cells a few beams of a scan passed through (movable) or ended just before (obstacle).
+    /// Cells a few beams of a scan passed through (movable) or ended just before (obstacle);
+    /// `ranges` are the scan's, decoded.
     #[allow(clippy::too_many_arguments)]
     fn beam_evidence(
         &self,
         scan: &crate::drill::Scan,
+        ranges: &[f32],
         pose: &window::ScanPose,
         prior: &LayerSet,
         scales: &[f64; 4],
@@ -634,7 +636,7 @@ impl Engine {
         out: &mut Evidence,
         ind: &mut Evidence,
     ) {
-        let n = scan.ranges_m.len();
+        let n = ranges.len();
         let per_scan = self.config.filter.beams_per_scan;
         if n == 0 || per_scan == 0 || self.config.filter.beam_weight == 0.0 {
             return;
@@ -647,7 +649,7 @@ impl Engine {
             (&[Layer::Po, Layer::Pm, Layer::Co, Layer::Cm], scales, out)
         };
         let stride = n.div_ceil(per_scan).max(1);
-        for (j, range) in scan.ranges_m.iter().enumerate().skip(stride / 2).step_by(stride) {
+        for (j, &range) in ranges.iter().enumerate().skip(stride / 2).step_by(stride) {
             let samples: &[(f64, bool)] = match self.config.lrs.classify(range) {
                 likelihood::Beam::Invalid => continue,
                 likelihood::Beam::Clear => &[(0.5 * r_l, false), (0.9 * r_l, false)],

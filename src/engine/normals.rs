@@ -44,6 +44,8 @@ pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize
 /// computed, as the definition says; both give the same normals bit for bit.
 #[derive(Clone, Debug)]
 pub struct NormalCandidates {
+    /// The scan's ranges, decoded.
+    ranges: Vec<f32>,
     /// (beam, its range, its neighbours' ranges) of the beams with a hit on either side and no
     /// depth jump.
     beams: Vec<(usize, f64, f64, f64)>,
@@ -53,11 +55,11 @@ pub struct NormalCandidates {
 
 impl NormalCandidates {
     pub fn new(scan: &Scan, lrs: &LrsParams) -> NormalCandidates {
+        let ranges = scan.ranges_m.to_vec();
         // Each beam's surface within R_L, classified once.
-        let hits: Vec<Option<f64>> = scan
-            .ranges_m
+        let hits: Vec<Option<f64>> = ranges
             .iter()
-            .map(|r| match lrs.classify(r) {
+            .map(|&r| match lrs.classify(r) {
                 Beam::Hit(r) => Some(r),
                 _ => None,
             })
@@ -78,7 +80,12 @@ impl NormalCandidates {
             resolved &= ra.min(rb) * step >= 1e-6;
             beams.push((j + 1, r, ra, rb));
         }
-        NormalCandidates { beams, resolved }
+        NormalCandidates { ranges, beams, resolved }
+    }
+
+    /// The scan's ranges, as `Scan::ranges_m` holds them packed.
+    pub fn ranges(&self) -> &[f32] {
+        &self.ranges
     }
 
     /// The normals of the scan these were found in, turned to heading `yaw_rad`: at most
