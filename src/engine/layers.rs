@@ -613,13 +613,20 @@ impl GradientScale {
 /// the gradient of that interpolation: the arithmetic of [`sample_field`] and
 /// [`sample_field_lanes`].
 #[inline(always)]
-fn bilinear([v00, v10, v01, v11]: [f32; 4], tx: f32, ty: f32, scale: GradientScale) -> (f32, f32, f32) {
-    let value = v00 * (1.0 - tx) * (1.0 - ty) + v10 * tx * (1.0 - ty) + v01 * (1.0 - tx) * ty + v11 * tx * ty;
-    let (dx, dy) = ((v10 - v00) * (1.0 - ty) + (v11 - v01) * ty, (v01 - v00) * (1.0 - tx) + (v11 - v10) * tx);
+fn bilinear(corners: [f32; 4], tx: f32, ty: f32, scale: GradientScale) -> (f32, f32, f32) {
+    let (value, dx, dy) = bilinear_differences(corners, tx, ty);
     match scale {
         GradientScale::Multiply(r) => (value, dx * r, dy * r),
         GradientScale::Divide(s) => (value, dx / s, dy / s),
     }
+}
+
+/// [`bilinear`] before the gradient's scale: the value and the differences across a cell.
+#[inline(always)]
+fn bilinear_differences([v00, v10, v01, v11]: [f32; 4], tx: f32, ty: f32) -> (f32, f32, f32) {
+    let value = v00 * (1.0 - tx) * (1.0 - ty) + v10 * tx * (1.0 - ty) + v01 * (1.0 - tx) * ty + v11 * tx * ty;
+    let (dx, dy) = ((v10 - v00) * (1.0 - ty) + (v11 - v01) * ty, (v01 - v00) * (1.0 - tx) + (v11 - v10) * tx);
+    (value, dx, dy)
 }
 
 /// [`sample_field`] of `CHUNK` points at once (`xs`, `ys`): M − α into `m` and ∇M into `gx`,
@@ -652,7 +659,8 @@ pub fn sample_field_lanes(
         (fu[i], fv[i]) = corner_coords(grid, inv, [xs[i], ys[i]]);
     }
     for i in 0..CHUNK {
-        inside[i] = fu[i] >= 0.0 && fv[i] >= 0.0 && fu[i] < last_u && fv[i] < last_v;
+        // `&`, not `&&`: four comparisons side by side rather than a branch after each.
+        inside[i] = (fu[i] >= 0.0) & (fv[i] >= 0.0) & (fu[i] < last_u) & (fv[i] < last_v);
     }
     let (mut at, mut tx, mut ty) = ([0usize; CHUNK], [0f32; CHUNK], [0f32; CHUNK]);
     for i in 0..CHUNK {
@@ -668,11 +676,26 @@ pub fn sample_field_lanes(
             [field[j], field[j + 1], field[j + w], field[j + w + 1]];
     }
     let [v00, v10, v01, v11] = corners;
-    let scale = GradientScale::new(grid.cell_m, inv);
+    // Every lane is interpolated (a lane outside holds cell 0's corners) and kept where inside:
+    // no branch per lane, and the gradient's scale chosen once for all of them.
+    let (mut value, mut dx, mut dy) = ([0f32; CHUNK], [0f32; CHUNK], [0f32; CHUNK]);
     for i in 0..CHUNK {
-        if inside[i] {
-            (m[i], gx[i], gy[i]) = bilinear([v00[i], v10[i], v01[i], v11[i]], tx[i], ty[i], scale);
+        (value[i], dx[i], dy[i]) = bilinear_differences([v00[i], v10[i], v01[i], v11[i]], tx[i], ty[i]);
+    }
+    match GradientScale::new(grid.cell_m, inv) {
+        GradientScale::Multiply(r) => {
+            for i in 0..CHUNK {
+                (dx[i], dy[i]) = (dx[i] * r, dy[i] * r);
+            }
         }
+        GradientScale::Divide(s) => {
+            for i in 0..CHUNK {
+                (dx[i], dy[i]) = (dx[i] / s, dy[i] / s);
+            }
+        }
+    }
+    for i in 0..CHUNK {
+        (m[i], gx[i], gy[i]) = if inside[i] { (value[i], dx[i], dy[i]) } else { (m[i], gx[i], gy[i]) };
     }
     inside
 }
