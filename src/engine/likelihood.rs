@@ -13,9 +13,7 @@
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
-use super::raster::{
-    CellWalk, cell_coords, cell_coords_with, for_each_crossed, pow2_reciprocal, walk_segment, well_inside,
-};
+use super::raster::{CellWalk, cell_coords_with, for_each_crossed, pow2_reciprocal, walk_segment, well_inside};
 use super::window::{PositionLog, ScanPose};
 use crate::drill::Scan;
 use std::collections::HashMap;
@@ -201,9 +199,10 @@ impl Labeler {
         self.beams.directions(scan, yaw_rad, &mut dirs);
         let grid = self.grid;
         let r_l = lrs.max_range_m;
-        // Every beam starts at the scanner: its cell coordinates once per scan.
-        let origin = cell_coords(&grid, xy);
+        // Every beam starts at the scanner: its cell coordinates, and the grid's reciprocal
+        // that converts every beam's ends, once per scan.
         let inv = pow2_reciprocal(grid.cell_m);
+        let origin = cell_coords_with(&grid, inv, xy);
         let origin_inside = well_inside(&grid, origin);
         for (range, d) in scan.ranges_m.iter().zip(&dirs) {
             let hit = match lrs.classify(range) {
@@ -315,6 +314,7 @@ pub fn label_node_window(
 pub(crate) mod tests {
     use super::*;
     use crate::drill::Ranges;
+    use crate::engine::raster::cell_coords;
     use crate::rng::Rng;
 
     /// The grid of the one-beam tests: 60 m × 40 m of 1 m cells around the origin.
