@@ -401,9 +401,11 @@ impl LayerCache {
         (self.layers.h.iter().map(Vec::len).sum::<usize>() + self.rows.iter().map(Vec::len).sum::<usize>()) * 4
     }
 
-    /// Updates the layers to `imp`, the labels after `delta` was applied to those the cache
-    /// was last brought to.
-    pub fn apply(&mut self, imp: &Impulses, delta: &WindowDelta, kernels: &KernelBank) {
+    /// Updates the layers to `imp`, the labels after `deltas` were applied to those the cache
+    /// was last brought to. Every cell that any of the deltas reaches is computed once from
+    /// `imp`: the same bits as applying them one by one, each of which recomputes what it
+    /// reaches from `imp`, where consecutive windows reach mostly the same cells.
+    pub fn apply(&mut self, imp: &Impulses, deltas: &[WindowDelta], kernels: &KernelBank) {
         let grid = self.layers.grid;
         let (w, h) = (grid.width, grid.height);
         let n = grid.len();
@@ -414,23 +416,42 @@ impl LayerCache {
         // (row, lo, hi) spans of the horizontal pass that changed, per layer channel.
         let mut spans: Vec<Vec<(usize, usize, usize)>> = vec![Vec::new(); 4 + 2 * INDOOR_BINS];
         for (c, out) in spans.iter_mut().enumerate() {
-            let entries = delta.channel(c);
             let Some(input) = imp.channel(c) else { continue };
-            if entries.is_empty() {
+            let r = kernels.kernel(c).radius;
+            for delta in deltas {
+                // Each delta's cells come in order: their spans merge with the one before.
+                let first = out.len();
+                for (cell, _) in delta.channel(c) {
+                    let cell = cell as usize;
+                    if cell >= n {
+                        continue;
+                    }
+                    let (x, y) = (cell % w, cell / w);
+                    let (lo, hi) = (x.saturating_sub(r), (x + r).min(w - 1));
+                    match out[first..].last_mut() {
+                        Some(last) if last.0 == y && lo <= last.2 + 1 => last.2 = last.2.max(hi),
+                        _ => out.push((y, lo, hi)),
+                    }
+                }
+            }
+            if out.is_empty() {
                 continue;
             }
-            let r = kernels.kernel(c).radius;
-            for (cell, _) in entries {
-                let cell = cell as usize;
-                if cell >= n {
-                    continue;
+            if deltas.len() > 1 {
+                // The deltas' spans by row, those that overlap or touch merged.
+                out.sort_unstable();
+                let mut kept = 0;
+                for i in 1..out.len() {
+                    let (y, lo, hi) = out[i];
+                    let last = &mut out[kept];
+                    if last.0 == y && lo <= last.2 + 1 {
+                        last.2 = last.2.max(hi);
+                    } else {
+                        kept += 1;
+                        out[kept] = (y, lo, hi);
+                    }
                 }
-                let (x, y) = (cell % w, cell / w);
-                let (lo, hi) = (x.saturating_sub(r), (x + r).min(w - 1));
-                match out.last_mut() {
-                    Some(last) if last.0 == y && lo <= last.2 + 1 => last.2 = last.2.max(hi),
-                    _ => out.push((y, lo, hi)),
-                }
+                out.truncate(kept + 1);
             }
             let rows = &mut self.rows[c];
             if rows.is_empty() {
@@ -726,7 +747,7 @@ mod tests {
     }
 
     #[test]
-    fn the_cache_equals_a_full_convolution_bit_for_bit_after_every_window() {
+    fn the_cache_equals_a_full_convolution_bit_for_bit_after_every_refresh() {
         // Grids narrower than a register chunk, exactly one, and wide; 1 m and 0.5 m cells (the
         // indoor kernels then span one to five cells); clusters of labels in every channel,
         // at the edges too, with p(d)-like amounts.
@@ -736,6 +757,8 @@ mod tests {
             let kernels = KernelBank::new(3f64.sqrt(), 0.3, cell_m, true);
             let mut imp = Impulses::new(grid.len());
             let mut cache = LayerCache::new(grid);
+            // The windows since the last refresh: one to four at a time.
+            let mut pending = Vec::new();
             for window in 0..60 {
                 let mut b = DeltaBuilder::new();
                 let (cx, cy) = (rng.below(width), rng.below(height));
@@ -747,7 +770,12 @@ mod tests {
                 }
                 let d = b.finish();
                 imp.apply(&d);
-                cache.apply(&imp, &d, &kernels);
+                pending.push(d);
+                if pending.len() < 4 && rng.below(2) == 0 {
+                    continue;
+                }
+                cache.apply(&imp, &pending, &kernels);
+                pending.clear();
                 let full = LayerSet::from_impulses(grid, &imp, &kernels);
                 for l in 0..6 {
                     let same = full.h[l].iter().zip(&cache.layers().h[l]).all(|(a, b)| a.to_bits() == b.to_bits());

@@ -454,11 +454,9 @@ impl Engine {
                 Some(p) => (p.layers, p.windows),
                 None => (LayerCache::new(self.config.grid), 0),
             };
-            // Every delta with the labels as they are now: what the last one leaves is the full
+            // The deltas since, with the labels as they are now: what that leaves is the full
             // convolution of `head`, bit for bit (LayerCache::apply).
-            for delta in &self.deltas[windows..] {
-                layers.apply(&self.head, delta, &self.kernels);
-            }
+            layers.apply(&self.head, &self.deltas[windows..], &self.kernels);
             self.prior = Some(Prior { layers, windows: self.deltas.len(), scales, indoor_scales });
         }
         let prior_state = if needs_map { self.prior.take() } else { None };
