@@ -245,11 +245,13 @@ impl Iterator for DeltaEntries<'_> {
 #[derive(Clone, Debug, Default)]
 pub struct DeltaBuilder {
     per_channel: Vec<Vec<(u32, u32)>>,
+    /// Scratch of the sort by cell.
+    sorted: Vec<(u32, u32)>,
 }
 
 impl DeltaBuilder {
     pub fn new() -> DeltaBuilder {
-        DeltaBuilder { per_channel: vec![Vec::new(); N_CHANNELS] }
+        DeltaBuilder { per_channel: vec![Vec::new(); N_CHANNELS], sorted: Vec::new() }
     }
 
     pub fn add(&mut self, channel: Channel, cell: usize, amount: u32) {
@@ -261,7 +263,7 @@ impl DeltaBuilder {
     pub fn finish(&mut self) -> WindowDelta {
         let mut d = WindowDelta::default();
         for (c, v) in self.per_channel.iter_mut().enumerate() {
-            v.sort_unstable_by_key(|e| e.0);
+            sort_by_cell(v, &mut self.sorted);
             let mut prev = 0u64;
             let mut i = 0;
             while i < v.len() {
@@ -284,6 +286,37 @@ impl DeltaBuilder {
         }
         d.bytes.shrink_to_fit();
         d
+    }
+}
+
+/// Sorts entries by cell (the order of entries of one cell is left to chance: they are summed).
+/// A window's few thousand entries of a channel are sorted a byte of the cell index at a time
+/// (least significant first, each pass keeping the order of the one before), which takes a
+/// third of the comparisons of a general sort; a handful are sorted by comparison.
+fn sort_by_cell(v: &mut Vec<(u32, u32)>, scratch: &mut Vec<(u32, u32)>) {
+    if v.len() < 64 {
+        v.sort_unstable_by_key(|e| e.0);
+        return;
+    }
+    let top = v.iter().map(|e| e.0).max().unwrap_or(0);
+    let mut shift = 0;
+    while shift < 32 && (top >> shift) != 0 {
+        let mut counts = [0usize; 257];
+        for e in v.iter() {
+            counts[((e.0 >> shift) & 0xff) as usize + 1] += 1;
+        }
+        for b in 0..256 {
+            counts[b + 1] += counts[b];
+        }
+        scratch.clear();
+        scratch.resize(v.len(), (0, 0));
+        for &e in v.iter() {
+            let slot = &mut counts[((e.0 >> shift) & 0xff) as usize];
+            scratch[*slot] = e;
+            *slot += 1;
+        }
+        std::mem::swap(v, scratch);
+        shift += 8;
     }
 }
 
@@ -866,6 +899,24 @@ mod tests {
             assert_eq!(&d.channel(c).collect::<Vec<_>>(), w, "channel {c}");
         }
         assert_eq!(d.len(), want.iter().map(Vec::len).sum::<usize>());
+    }
+
+    #[test]
+    fn entries_in_any_order_come_out_by_cell_with_each_cells_amounts_summed() {
+        let mut rng = crate::rng::Rng::new(8);
+        for (count, cells) in
+            [(0, 10), (5, 10), (63, 1 << 8), (64, 1 << 8), (1000, 300), (5000, 1 << 16), (5000, 1 << 30)]
+        {
+            let mut b = DeltaBuilder::new();
+            let mut want = std::collections::BTreeMap::<u32, u32>::new();
+            for _ in 0..count {
+                let (cell, amount) = (rng.below(cells) as u32, 1 + rng.below(2 * UNIT as usize) as u32);
+                b.add(Channel::Layer(Layer::Pm, 0), cell as usize, amount);
+                *want.entry(cell).or_default() += amount;
+            }
+            let got: Vec<(u32, u32)> = b.finish().channel(Channel::Layer(Layer::Pm, 0).index()).collect();
+            assert_eq!(got, want.into_iter().collect::<Vec<_>>(), "{count} entries over {cells} cells");
+        }
     }
 
     #[test]
