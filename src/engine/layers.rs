@@ -725,9 +725,10 @@ pub fn sample_field_lanes(
     }
     let mut corners = [[0f32; CHUNK]; 4];
     for i in 0..CHUNK {
-        let j = at[i];
-        [corners[0][i], corners[1][i], corners[2][i], corners[3][i]] =
-            [field[j], field[j + 1], field[j + w], field[j + w + 1]];
+        // The four corners in one slice: one bounds check, not four (the field holds at least
+        // two rows, so cell 0's corners are in it too).
+        let q = &field[at[i]..at[i] + w + 2];
+        [corners[0][i], corners[1][i], corners[2][i], corners[3][i]] = [q[0], q[1], q[w], q[w + 1]];
     }
     let [v00, v10, v01, v11] = corners;
     // Every lane is interpolated (a lane outside holds cell 0's corners) and kept where inside:
