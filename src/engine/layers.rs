@@ -683,6 +683,19 @@ fn bilinear_differences([v00, v10, v01, v11]: [f32; 4], tx: f32, ty: f32) -> (f3
     (value, dx, dy)
 }
 
+/// ⌊u⌋ as an integer and as a float, for 0 ≤ u < 2⁵¹, without a conversion instruction: adding
+/// 2⁵² rounds u to an integer in the low bits of the sum, one less when that rounded up. (Rust's
+/// `as` conversions saturate, which costs a comparison and two selects each.) For other u the
+/// values mean nothing; callers use them only for points inside the grid.
+#[inline(always)]
+fn floor_of_nonnegative(u: f64) -> (u64, f64) {
+    const SHIFT: f64 = 4_503_599_627_370_496.0; // 2⁵²
+    let sum = u + SHIFT;
+    let nearest = sum - SHIFT;
+    let up = nearest > u;
+    (sum.to_bits().wrapping_sub(SHIFT.to_bits()).wrapping_sub(up as u64), nearest - up as u64 as f64)
+}
+
 /// [`sample_field`] of `CHUNK` points at once (`xs`, `ys`): M − α into `m` and ∇M into `gx`,
 /// `gy` for the points inside, and which those are; the lanes of the others are left as they
 /// were. The same operations lane by lane, bit for bit the scalar function of each point.
@@ -718,8 +731,8 @@ pub fn sample_field_lanes(
     }
     let (mut at, mut tx, mut ty) = ([0usize; CHUNK], [0f32; CHUNK], [0f32; CHUNK]);
     for i in 0..CHUNK {
-        let (x0, y0) = (fu[i] as i64, fv[i] as i64);
-        (tx[i], ty[i]) = ((fu[i] - x0 as f64) as f32, (fv[i] - y0 as f64) as f32);
+        let ((x0, fx0), (y0, fy0)) = (floor_of_nonnegative(fu[i]), floor_of_nonnegative(fv[i]));
+        (tx[i], ty[i]) = ((fu[i] - fx0) as f32, (fv[i] - fy0) as f32);
         // Inside, x0 ≤ w − 2 and y0 ≤ h − 2, so all four corners are in the field.
         at[i] = if inside[i] { y0 as usize * w + x0 as usize } else { 0 };
     }
