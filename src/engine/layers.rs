@@ -289,6 +289,17 @@ impl DeltaBuilder {
     }
 }
 
+/// Takes the (row, lo, hi) span `next`, which comes after `last` in row order, into `last` when
+/// it is in the same row and overlaps or touches it.
+#[inline]
+fn absorb_span(last: &mut (usize, usize, usize), next: (usize, usize, usize)) -> bool {
+    let joins = last.0 == next.0 && next.1 <= last.2 + 1;
+    if joins {
+        last.2 = last.2.max(next.2);
+    }
+    joins
+}
+
 /// Sorts entries by cell (the order of entries of one cell is left to chance: they are summed).
 /// A window's few thousand entries of a channel are sorted a byte of the cell index at a time
 /// (least significant first, each pass keeping the order of the one before), which takes a
@@ -460,10 +471,9 @@ impl LayerCache {
                         continue;
                     }
                     let (x, y) = (cell % w, cell / w);
-                    let (lo, hi) = (x.saturating_sub(r), (x + r).min(w - 1));
-                    match out[first..].last_mut() {
-                        Some(last) if last.0 == y && lo <= last.2 + 1 => last.2 = last.2.max(hi),
-                        _ => out.push((y, lo, hi)),
+                    let span = (y, x.saturating_sub(r), (x + r).min(w - 1));
+                    if !out[first..].last_mut().is_some_and(|last| absorb_span(last, span)) {
+                        out.push(span);
                     }
                 }
             }
@@ -473,18 +483,7 @@ impl LayerCache {
             if deltas.len() > 1 {
                 // The deltas' spans by row, those that overlap or touch merged.
                 out.sort_unstable();
-                let mut kept = 0;
-                for i in 1..out.len() {
-                    let (y, lo, hi) = out[i];
-                    let last = &mut out[kept];
-                    if last.0 == y && lo <= last.2 + 1 {
-                        last.2 = last.2.max(hi);
-                    } else {
-                        kept += 1;
-                        out[kept] = (y, lo, hi);
-                    }
-                }
-                out.truncate(kept + 1);
+                out.dedup_by(|next, last| absorb_span(last, *next));
             }
             let rows = &mut self.rows[c];
             if rows.is_empty() {
