@@ -310,6 +310,10 @@ fn sort_by_cell(v: &mut Vec<(u32, u32)>, scratch: &mut Vec<(u32, u32)>) {
         return;
     }
     let top = v.iter().map(|e| e.0).max().unwrap_or(0);
+    // Every slot of the scratch is written in each pass, and the two swap places after it, so
+    // they are sized once.
+    scratch.clear();
+    scratch.resize(v.len(), (0, 0));
     let mut shift = 0;
     while shift < 32 && (top >> shift) != 0 {
         let mut counts = [0usize; 257];
@@ -319,8 +323,6 @@ fn sort_by_cell(v: &mut Vec<(u32, u32)>, scratch: &mut Vec<(u32, u32)>) {
         for b in 0..256 {
             counts[b + 1] += counts[b];
         }
-        scratch.clear();
-        scratch.resize(v.len(), (0, 0));
         for &e in v.iter() {
             let slot = &mut counts[((e.0 >> shift) & 0xff) as usize];
             scratch[*slot] = e;
