@@ -14,6 +14,16 @@ pub fn normal_cdf(x: f64) -> f64 {
     0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2))
 }
 
+/// The widest kernel a drill may ask for: r = ⌈3σ/S⌉ at most this many cells. A position error
+/// that spreads every label over a square of more than 2001 cells a side says nothing about any
+/// one cell, and far beyond it the taps alone would not fit in memory.
+pub const MAX_RADIUS_CELLS: f64 = 1000.0;
+
+/// Whether the kernel of error σ at cell side S stays within [`MAX_RADIUS_CELLS`].
+pub fn fits(sigma_m: f64, cell_m: f64) -> bool {
+    (3.0 * sigma_m / cell_m).ceil() <= MAX_RADIUS_CELLS
+}
+
 /// One separable factor g of Eq. 1: `taps[r + d] = g(d)` for d in −r..=r.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Kernel {

@@ -8,7 +8,7 @@
 //! the weight filter needs H ([`LayerSet`]).
 
 use super::grid::GridSpec;
-use super::kernel::{Kernel, LANES, convolve_add, horizontal_span};
+use super::kernel::{self, Kernel, LANES, convolve_add, horizontal_span};
 use super::normals::CHUNK;
 use super::raster::pow2_reciprocal;
 use crate::varint;
@@ -341,11 +341,54 @@ pub struct KernelBank {
     pub indoor_sigmas_m: Vec<f64>,
 }
 
+/// A position error whose kernel would reach more than [`kernel::MAX_RADIUS_CELLS`]: the drill
+/// key it comes from, its value, and the largest value that fits at the drill's cells.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KernelTooWide {
+    pub key: &'static str,
+    pub sigma_m: f64,
+    pub cell_m: f64,
+    pub max_m: f64,
+    /// The widest kernel's σ over the key's (the widest indoor bin's, for PDR).
+    widening: f64,
+}
+
+impl std::fmt::Display for KernelTooWide {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let KernelTooWide { key, sigma_m, cell_m, max_m, widening } = *self;
+        write!(f, "\"{key}\" is {sigma_m}: at {cell_m} m cells it may be at most {max_m:.1} m, or its kernel")?;
+        if widening != 1.0 {
+            write!(f, " (the widest indoor bin's, {widening}σ)")?;
+        }
+        write!(f, " reaches more than {} cells", kernel::MAX_RADIUS_CELLS)
+    }
+}
+
+impl std::error::Error for KernelTooWide {}
+
 impl KernelBank {
+    /// The position error of each indoor bin: PDR's σ doubling from bin to bin.
+    fn indoor_sigma_m(pdr_sigma_m: f64, bin: usize) -> f64 {
+        pdr_sigma_m * (1u32 << bin) as f64
+    }
+
+    /// Checks that every kernel of the bank for these errors stays within
+    /// [`kernel::MAX_RADIUS_CELLS`] (the widest indoor bin's included).
+    pub fn check(gps_sigma_m: f64, pdr_sigma_m: f64, cell_m: f64) -> Result<(), KernelTooWide> {
+        let widest = Self::indoor_sigma_m(1.0, INDOOR_BINS - 1);
+        for (key, sigma_m, widening) in [("gps_sigma_m", gps_sigma_m, 1.0), ("pdr_sigma_m", pdr_sigma_m, widest)] {
+            if !kernel::fits(sigma_m * widening, cell_m) {
+                let max_m = kernel::MAX_RADIUS_CELLS * cell_m / 3.0 / widening;
+                return Err(KernelTooWide { key, sigma_m, cell_m, max_m, widening });
+            }
+        }
+        Ok(())
+    }
+
     /// `spread = false` gives identity kernels (labels stay in their cell).
     pub fn new(gps_sigma_m: f64, pdr_sigma_m: f64, cell_m: f64, spread: bool) -> KernelBank {
         let s = |sigma: f64| if spread { sigma } else { 0.0 };
-        let indoor_sigmas_m: Vec<f64> = (0..INDOOR_BINS).map(|b| pdr_sigma_m * (1u32 << b) as f64).collect();
+        let indoor_sigmas_m: Vec<f64> = (0..INDOOR_BINS).map(|b| Self::indoor_sigma_m(pdr_sigma_m, b)).collect();
         KernelBank {
             outdoor: Kernel::new(s(gps_sigma_m), cell_m),
             indoor: indoor_sigmas_m.iter().map(|&sg| Kernel::new(s(sg), cell_m)).collect(),
@@ -772,6 +815,29 @@ pub fn sample_field_lanes(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kernels_wider_than_the_engine_builds_are_refused_by_name() {
+        // At 1 m cells 3σ may reach 1000 cells: σ up to 333.3 m outdoors, and indoors, where the
+        // widest bin's kernel is 4σ, PDR's σ up to 83.3 m.
+        assert_eq!(KernelBank::check(333.0, 83.0, 1.0), Ok(()));
+        assert_eq!(KernelBank::check(1.7, 0.2, 0.5), Ok(()));
+        let e = KernelBank::check(4294967296.0, 0.2, 1.0).unwrap_err();
+        assert_eq!((e.key, e.sigma_m), ("gps_sigma_m", 4294967296.0));
+        assert!((e.max_m - 1000.0 / 3.0).abs() < 1e-9, "{e}");
+        let e = KernelBank::check(1.7, 84.0, 1.0).unwrap_err();
+        assert_eq!(e.key, "pdr_sigma_m");
+        assert!((e.max_m - 1000.0 / 12.0).abs() < 1e-9, "{e}");
+        assert_eq!(
+            e.to_string(),
+            "\"pdr_sigma_m\" is 84: at 1 m cells it may be at most 83.3 m, or its kernel (the widest \
+             indoor bin's, 4σ) reaches more than 1000 cells"
+        );
+        // Smaller cells, a smaller bound; and the widest kernel that passes is built.
+        assert!(KernelBank::check(40.0, 0.2, 0.1).is_err());
+        let bank = KernelBank::new(333.0, 83.0, 1.0, true);
+        assert!(bank.outdoor.radius <= 1000 && bank.indoor.iter().all(|k| k.radius <= 1000));
+    }
 
     #[test]
     fn deltas_merge_duplicates_and_impulses_track_totals_and_support() {

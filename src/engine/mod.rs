@@ -52,6 +52,8 @@ pub enum EngineError {
     Window(#[from] window::WindowError),
     #[error("{0} must be a positive number, got {1}")]
     BadParameter(&'static str, f64),
+    #[error(transparent)]
+    KernelTooWide(#[from] layers::KernelTooWide),
 }
 
 /// Bytes of label-count checkpoints a drill may keep (see [`EngineConfig::for_drill`]).
@@ -184,6 +186,7 @@ impl EngineConfig {
                 return Err(EngineError::BadParameter(name, v));
             }
         }
+        KernelBank::check(c.gps_sigma_m, c.pdr_sigma_m, c.cell_m)?;
         let grid = GridSpec::covering(drill.bounds(), c.cell_m)?;
         // Checkpoints of the label counts cost about eight channels of u32 per cell; space them
         // so that they stay within CHECKPOINT_BUDGET for the whole drill (replaying a few dozen
