@@ -61,7 +61,14 @@ pub fn path_obstructed(grid: &GridSpec, map: &[CellClass], path: &[[f64; 2]], ru
         let (a, b) = (seg[0], seg[1]);
         let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
         let steps = (len / rule.step_m).ceil().max(1.0) as usize;
-        for s in 0..steps {
+        // Samples off the grid are never blocked: they only end a run. Only the samples near the
+        // grid are looked at, so a truth path that runs far beyond the site costs what its part
+        // on the site does; the samples skipped lie more than a cell outside, and end any run.
+        let near = samples_near_grid(grid, a, b, steps);
+        if near.start > 0 {
+            run = 0.0;
+        }
+        for s in near.clone() {
             let f = s as f64 / steps as f64;
             let p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
             let blocked = grid.index_at(p).is_some_and(|i| map[i] == CellClass::Obstacle);
@@ -74,8 +81,41 @@ pub fn path_obstructed(grid: &GridSpec, map: &[CellClass], path: &[[f64; 2]], ru
                 run = 0.0;
             }
         }
+        if near.end < steps {
+            run = 0.0;
+        }
     }
     false
+}
+
+/// The samples `s` of `steps` along a→b (at a + (s / steps)·(b − a)) that may lie on the grid: all
+/// those within a cell of it, and one more each side.
+fn samples_near_grid(grid: &GridSpec, a: [f64; 2], b: [f64; 2], steps: usize) -> std::ops::Range<usize> {
+    let margin = grid.cell_m;
+    let lo = [grid.min_x - margin, grid.min_y - margin];
+    let hi =
+        [grid.min_x + grid.width as f64 * grid.cell_m + margin, grid.min_y + grid.height as f64 * grid.cell_m + margin];
+    // The part of the segment inside [lo, hi], as fractions of it (Liang–Barsky).
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for k in 0..2 {
+        let d = b[k] - a[k];
+        if d == 0.0 {
+            if a[k] < lo[k] || a[k] > hi[k] {
+                return 0..0;
+            }
+            continue;
+        }
+        let (u, v) = ((lo[k] - a[k]) / d, (hi[k] - a[k]) / d);
+        t0 = t0.max(u.min(v));
+        t1 = t1.min(u.max(v));
+    }
+    // (A NaN coordinate bounds nothing: then the whole segment is sampled.)
+    if t0 > t1 {
+        return 0..0;
+    }
+    let first = ((t0 * steps as f64).floor() as usize).saturating_sub(1);
+    let last = ((t1 * steps as f64).floor() as usize).saturating_add(2).min(steps);
+    first..last.max(first)
 }
 
 /// Path recognition rate: the share of truth paths not obstructed (1 when there are none).
@@ -266,6 +306,61 @@ mod tests {
         m[grid.index(6, 7)] = CellClass::Obstacle;
         assert_eq!(path_recognition(&grid, &m, &truth, &rule), 0.0);
         assert_eq!(crr(&m, &t), 0.97);
+    }
+
+    #[test]
+    fn only_samples_off_the_grid_are_skipped() {
+        // Segments inside, across, beside and far beyond a 10 m × 6 m grid: every sample outside
+        // the range looked at lies off the grid, so it could only have ended a run.
+        let grid = GridSpec::covering(Bounds { min_x: 2.0, min_y: -3.0, max_x: 12.0, max_y: 3.0 }, 0.5).unwrap();
+        let mut rng = crate::rng::Rng::new(5);
+        for case in 0..2000 {
+            let reach = [20.0, 1e3, 1e9][case % 3];
+            let a = if case % 5 == 0 {
+                [rng.range(2.0, 12.0), 0.0]
+            } else {
+                [rng.range(-reach, reach), rng.range(-reach, reach)]
+            };
+            let b = [rng.range(-reach, reach), rng.range(-reach, reach)];
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let steps = ((len / 0.25).ceil().max(1.0) as usize).min(1 << 40);
+            let near = samples_near_grid(&grid, a, b, steps);
+            assert!(near.start <= near.end && near.end <= steps, "{a:?} {b:?}: {near:?} of {steps}");
+            // The samples just outside the range, and a spread of the others.
+            let outside = [near.start.checked_sub(1), Some(near.end), Some(0), Some(steps - 1), Some(steps / 2)];
+            for s in outside.into_iter().flatten().filter(|s| *s < steps && !near.contains(s)) {
+                let f = s as f64 / steps as f64;
+                let p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+                assert_eq!(grid.index_at(p), None, "{a:?} {b:?}: sample {s} of {steps} at {p:?} is on the grid");
+            }
+            if reach > 100.0 {
+                // Far segments look at the part near the grid only.
+                assert!(near.len() < 100, "{a:?} {b:?}: {} samples looked at", near.len());
+            }
+        }
+    }
+
+    #[test]
+    fn a_path_far_beyond_the_site_is_judged_by_its_part_on_it() {
+        // The street of the block test, walked from a billion metres west to a billion metres
+        // east: the same verdicts as the street itself, found from the samples on the site.
+        let grid = GridSpec::covering(Bounds { min_x: 0.0, min_y: 0.0, max_x: 10.0, max_y: 10.0 }, 1.0).unwrap();
+        let street = |path: Vec<[f64; 2]>| Truth { obstacles: vec![], paths: vec![path] };
+        let (short, long) = (street(vec![[0.5, 7.0], [9.5, 7.0]]), street(vec![[-1e9, 7.0], [1e9, 7.0]]));
+        let mut m = vec![CellClass::Movable; grid.len()];
+        let rule = PathRule::default();
+        assert_eq!(path_recognition(&grid, &m, &long, &rule), 1.0);
+        for x in 4..7 {
+            m[grid.index(x, 7)] = CellClass::Obstacle;
+        }
+        assert_eq!(path_recognition(&grid, &m, &short, &rule), 0.0);
+        assert_eq!(path_recognition(&grid, &m, &long, &rule), 0.0);
+        // A wall at the site's edge does not join a run with the (unblocked) ground beyond it.
+        let mut edge = vec![CellClass::Movable; grid.len()];
+        edge[grid.index(9, 7)] = CellClass::Obstacle;
+        edge[grid.index(0, 7)] = CellClass::Obstacle;
+        let back = street(vec![[1e9, 7.0], [9.5, 7.0], [1e9, 7.0], [-1e9, 7.0]]);
+        assert_eq!(path_recognition(&grid, &edge, &back, &rule), 1.0);
     }
 
     #[test]
