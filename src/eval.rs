@@ -205,7 +205,7 @@ pub fn eval_windows(n_windows: usize, window_s: f64, every_s: f64) -> Vec<usize>
     {
         // A mark one window before the end is the end (the last window holds only the
         // measurements stamped exactly at the drill's final second).
-        if out.last() == Some(&(n_windows - 2)) {
+        if out.last().is_some_and(|&k| Some(k) == n_windows.checked_sub(2)) {
             out.pop();
         }
         out.push(n_windows - 1);
@@ -368,6 +368,9 @@ mod tests {
         // 600 windows of 1 s scored every 100 s: after windows 99, 199, ..., 499 and the last.
         assert_eq!(eval_windows(600, 1.0, 100.0), vec![99, 199, 299, 399, 499, 599]);
         assert_eq!(eval_windows(5, 1.0, 100.0), vec![4]);
+        // One window, whatever the step (a drill shorter than a window).
+        assert_eq!(eval_windows(1, 1e15, 100.0), vec![0]);
+        assert_eq!(eval_windows(1, 1.0, f64::MAX), vec![0]);
         assert!(eval_windows(0, 1.0, 10.0).is_empty());
     }
 }

@@ -1,0 +1,168 @@
+//! No drill the readers accept may panic or stall what comes after them. Property tests put
+//! extreme numbers into the example drill's files (the manifest's parameters, positions, scan
+//! angles and ranges, beacon times, truth coordinates); every drill that loads is set up for the
+//! engine, ingested by every method and scored, as `rescuemap eval` and the viewer do. A drill
+//! the engine cannot hold must be refused with an error instead.
+//!
+//! Found this way: a `pdr_sigma_m` of 2³² (the kernel's taps alone were 103 GB) and a truth path
+//! out to x = −10⁹ (billions of samples along it). A longer hunt:
+//! `PROPTEST_CASES=500 cargo test --release --no-default-features --test drill_fuzz`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+
+use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
+use rescuemap::engine::{Engine, EngineConfig, Method};
+use rescuemap::eval::{EvalError, evaluate};
+use rescuemap::formats::{self, Limits};
+
+fn example() -> Vec<(String, Vec<u8>)> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("sample-logs/example-drill");
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// Where the numbers of a file are: runs of digits, signs, points and exponents that hold a
+/// digit and do not continue a name (the `01` of `n01`).
+fn numbers(bytes: &[u8]) -> Vec<std::ops::Range<usize>> {
+    let part = |b: u8| b.is_ascii_digit() || b"+-.eE".contains(&b);
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        if part(bytes[i]) && (i == 0 || !bytes[i - 1].is_ascii_alphanumeric()) {
+            let start = i;
+            while i < bytes.len() && part(bytes[i]) {
+                i += 1;
+            }
+            if bytes[start..i].iter().any(u8::is_ascii_digit) && (i == bytes.len() || !bytes[i].is_ascii_alphabetic()) {
+                out.push(start..i);
+            }
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+/// Values that have been, or could be, trouble: zeros, the ends of the number types, huge and
+/// tiny magnitudes, whole turns.
+const VALUES: [&str; 24] = [
+    "0",
+    "-0",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "1e9",
+    "-1e9",
+    "1e15",
+    "4294967296",
+    "3.5e38",
+    "-3.5e38",
+    "0.000001",
+    "-1",
+    "360",
+    "1e5",
+    "99999999999999999999",
+    "1e-9",
+    "65536",
+    "2147483648",
+    "0.5",
+    "-0.5",
+    "1000",
+    "7",
+    "1e300",
+];
+
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(24),
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
+            "tests/fuzz-regressions/proptest-regressions-drill.txt",
+        ))),
+        ..ProptestConfig::default()
+    }
+}
+
+/// Loads the files and, when they load, sets the drill up, ingests it with every method and
+/// scores the end (or, without truth, takes the last window's map).
+fn run_everything(files: Vec<(String, Vec<u8>)>) {
+    let Ok(loaded) = formats::load_files(files, &Limits::default()) else { return };
+    let drill = loaded.drill;
+    match evaluate(&drill, &Method::ALL, f64::MAX, 1, &[]) {
+        Ok(report) => {
+            for curve in &report.methods {
+                assert!(!curve.points.is_empty(), "{:?} scored nothing", curve.method);
+            }
+        }
+        Err(EvalError::NoTruth) => {
+            for method in Method::ALL {
+                if let Ok(config) = EngineConfig::for_drill(&drill, method)
+                    && let Ok((engine, _)) = Engine::run(&drill, config)
+                    && !engine.is_empty()
+                {
+                    let _ = engine.snapshot(engine.len() - 1);
+                }
+            }
+        }
+        // Refused: the engine could not hold it, with a message.
+        Err(e) => assert!(!e.to_string().is_empty()),
+    }
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn extreme_numbers_in_a_drill_never_panic_the_engine_or_the_evaluation(
+        changes in prop::collection::vec((0usize..5, any::<usize>(), 0usize..VALUES.len()), 1..5)
+    ) {
+        let mut files = example();
+        for (file, at, value) in changes {
+            let bytes = &mut files[file % 5].1;
+            let spots = numbers(bytes);
+            if let Some(spot) = spots.get(at % spots.len().max(1)).cloned() {
+                bytes.splice(spot, VALUES[value].bytes());
+            }
+        }
+        run_everything(files);
+    }
+}
+
+#[test]
+fn the_numbers_of_a_file_are_found_and_names_are_left_alone() {
+    let text = b"t,node,x,y\n0.5,n01,-3e2,7\n";
+    let found: Vec<&[u8]> = numbers(text).into_iter().map(|r| &text[r]).collect();
+    assert_eq!(found, [&b"0.5"[..], b"-3e2", b"7"]);
+}
+
+#[test]
+fn the_drills_that_were_trouble_are_refused_or_scored() {
+    let with = |file: &str, from: &str, to: &str| {
+        let mut files = example();
+        let f = files.iter_mut().find(|(n, _)| n == file).unwrap();
+        let text = String::from_utf8(f.1.clone()).unwrap();
+        assert!(text.contains(from), "{file} has no {from:?}");
+        f.1 = text.replacen(from, to, 1).into_bytes();
+        files
+    };
+    // A position error whose kernel would not fit in memory: refused, naming the key.
+    let drill = formats::load_files(
+        with("drill.json", "\"pdr_sigma_m\": 0.2", "\"pdr_sigma_m\": 4294967296"),
+        &Limits::default(),
+    )
+    .unwrap()
+    .drill;
+    let e = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap_err();
+    assert!(e.to_string().starts_with("\"pdr_sigma_m\" is 4294967296"), "{e}");
+    // A truth path out to x = −10⁹: scored like the part of it on the site.
+    let far = with("truth.geojson", "[41.0,5.0]", "[-1e9,5.0]");
+    run_everything(far);
+}
