@@ -9,26 +9,14 @@
 //! `PROPTEST_CASES=500 cargo test --release --no-default-features --test drill_fuzz`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
+mod folders;
 
+use folders::example;
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 use rescuemap::engine::{Engine, EngineConfig, Method};
 use rescuemap::eval::{EvalError, evaluate};
 use rescuemap::formats::{self, Limits};
-
-fn example() -> Vec<(String, Vec<u8>)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("sample-logs/example-drill");
-    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())
-        })
-        .collect();
-    v.sort();
-    v
-}
 
 /// Where the numbers of a file are: runs of digits, signs, points and exponents that hold a
 /// digit and do not continue a name (the `01` of `n01`).

@@ -7,11 +7,14 @@
 
 use std::path::PathBuf;
 
+mod folders;
+
+use folders::{example, repo};
 use rescuemap::drill::{BeaconEvent, Bounds, Drill, DrillConfig, Frame, NodeInfo, Polygon, PositionFix, Scan, Truth};
 use rescuemap::formats::{self, Limits, folder};
 
 fn example_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("sample-logs/example-drill")
+    repo("sample-logs/example-drill")
 }
 
 /// A 60 m × 40 m site with one building (walls 1 m thick, a 2 m door in the west wall),
@@ -141,21 +144,9 @@ fn ray_cast(o: [f64; 2], dir: [f64; 2], segments: &[([f64; 2], [f64; 2])]) -> f6
     best
 }
 
-fn read_example() -> Vec<(String, Vec<u8>)> {
-    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(example_dir())
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())
-        })
-        .collect();
-    files.sort();
-    files
-}
-
 #[test]
 fn example_drill_loads_with_the_expected_counts() {
-    let l = formats::load_files(read_example(), &Limits::default()).unwrap();
+    let l = formats::load_files(example(), &Limits::default()).unwrap();
     let d = &l.drill;
     println!(
         "example: {} fixes, {} beacon events, {} scans, warnings {:?}",
@@ -184,7 +175,7 @@ fn example_drill_loads_with_the_expected_counts() {
 fn example_drill_is_what_the_generator_writes() {
     let mut expected = folder::write(&generate());
     expected.sort();
-    let found = read_example();
+    let found = example();
     assert_eq!(found.len(), expected.len());
     for ((fe, be), (ff, bf)) in expected.iter().zip(&found) {
         assert_eq!(fe, ff);

@@ -9,34 +9,16 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
 
+mod folders;
+
+use folders::{example, files_in, repo};
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 use rescuemap::formats::{self, ErrorKind, FormatError, Limits, Loaded, bundle};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn files_in(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())
-        })
-        .collect();
-    v.sort();
-    v
-}
-
-fn example() -> Vec<(String, Vec<u8>)> {
-    files_in(&root().join("sample-logs/example-drill"))
-}
-
 fn seeds() -> Vec<(String, Vec<u8>)> {
-    files_in(&root().join("tests/fuzz-regressions/seeds"))
+    files_in(&repo("tests/fuzz-regressions/seeds"))
 }
 
 /// What every outcome must satisfy: an error names a file and says something; a drill
@@ -253,7 +235,7 @@ fn nasty_inputs_have_known_outcomes() {
         ("truth-odd-geometry", None),
         ("zip-named-but-gzip", Some(Corrupt)),
     ];
-    let dir = root().join("tests/fuzz-regressions/nasty");
+    let dir = repo("tests/fuzz-regressions/nasty");
     let mut found: Vec<String> =
         std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     found.sort();

@@ -3,27 +3,12 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::Write;
-use std::path::PathBuf;
 
+mod folders;
+
+use folders::{example, repo};
 use rescuemap::drill::{BeaconEvent, Bounds, Drill, DrillConfig, Frame, NodeInfo, Polygon, PositionFix, Scan, Truth};
 use rescuemap::formats::{self, Limits, bundle, folder};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn example_files() -> Vec<(String, Vec<u8>)> {
-    let dir = root().join("sample-logs/example-drill");
-    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())
-        })
-        .collect();
-    files.sort();
-    files
-}
 
 fn load(files: Vec<(String, Vec<u8>)>) -> Drill {
     formats::load_files(files, &Limits::default()).unwrap().drill
@@ -102,7 +87,7 @@ fn awkward_drill() -> Drill {
 
 #[test]
 fn folder_bundle_folder_gives_identical_measurements() {
-    let d1 = load(example_files());
+    let d1 = load(example());
     let b = bundle::write(&d1);
     let d2 = bundle::read("example.rmap", &b).unwrap();
     assert_eq!(d1, d2);
@@ -111,7 +96,7 @@ fn folder_bundle_folder_gives_identical_measurements() {
     // And the folder files themselves come back byte for byte.
     let mut again = folder::write(&d3);
     again.sort();
-    assert_eq!(again, example_files());
+    assert_eq!(again, example());
     // Through load_files too, under a .rmap name.
     assert_eq!(load(vec![("example.rmap".into(), b)]), d1);
 }
@@ -142,7 +127,7 @@ fn zip_of(files: &[(String, Vec<u8>)], prefix: &str) -> Vec<u8> {
 
 #[test]
 fn zip_of_the_folder_loads_like_the_folder() {
-    let files = example_files();
+    let files = example();
     let z = zip_of(&files, "example-drill");
     let from_zip = formats::load_files(vec![("example-drill.zip".into(), z)], &Limits::default()).unwrap();
     assert!(from_zip.warnings.is_empty(), "{:?}", from_zip.warnings);
@@ -157,12 +142,12 @@ fn zip_of_the_folder_loads_like_the_folder() {
 #[test]
 fn committed_bundles_of_every_version_still_read() {
     for version in 1..=bundle::VERSION {
-        let path = root().join(format!("tests/fixtures/example-v{version}.rmap"));
+        let path = repo(&format!("tests/fixtures/example-v{version}.rmap"));
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[..8], bundle::MAGIC);
         assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), version);
         let d = bundle::read("example.rmap", &bytes).unwrap();
-        assert_eq!(d, load(example_files()), "version {version}");
+        assert_eq!(d, load(example()), "version {version}");
         if version == bundle::VERSION {
             assert_eq!(bundle::write(&d), bytes);
         }
@@ -172,10 +157,10 @@ fn committed_bundles_of_every_version_still_read() {
 #[test]
 #[ignore = "writes tests/fixtures/example-vN.rmap for the newest version; run by hand, see above"]
 fn regenerate() {
-    let dir = root().join("tests/fixtures");
+    let dir = repo("tests/fixtures");
     std::fs::create_dir_all(&dir).unwrap();
     let name = format!("example-v{}.rmap", bundle::VERSION);
-    std::fs::write(dir.join(name), bundle::write(&load(example_files()))).unwrap();
+    std::fs::write(dir.join(name), bundle::write(&load(example()))).unwrap();
 }
 
 #[test]
@@ -184,7 +169,7 @@ fn a_carmen_log_keeps_its_scan_poses_through_a_folder() {
     // back, every position is the same bits. Headings are written in degrees, and not every
     // f64 of radians is the conversion of some f64 of degrees, so a heading may come back one
     // or two units in the last place off (1e-12 rad is far below anything a scanner resolves).
-    let path = root().join("../shared/data/real/intel-corrected.log.gz");
+    let path = repo("../shared/data/real/intel-corrected.log.gz");
     let bytes = std::fs::read(&path).unwrap();
     let original =
         formats::load_files(vec![("intel-corrected.log.gz".into(), bytes)], &Limits::default()).unwrap().drill;
