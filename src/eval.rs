@@ -15,15 +15,54 @@ use crate::engine::{
 };
 use serde::Serialize;
 
-/// The true class of every cell (at its centre).
+/// The true class of every cell (at its centre): [`Truth::is_obstacle`] of the centre.
+///
+/// Each obstacle asks only the cells around its outline: the even-odd test counts the edges
+/// that straddle a point's y and pass to its right, so a point above, below or to the right of
+/// the outline meets none, and one to its left meets every straddling edge, an even number.
+/// A site of 4 million cells and 81 buildings is then a few million tests, not a billion.
 pub fn truth_classes(grid: &GridSpec, truth: &Truth) -> Vec<CellClass> {
-    (0..grid.len())
-        .map(|i| {
-            let (cx, cy) = grid.coords(i);
-            let c = grid.world_from_cell(cx, cy);
-            if truth.is_obstacle(c[0], c[1]) { CellClass::Obstacle } else { CellClass::Movable }
-        })
-        .collect()
+    let mut classes = vec![CellClass::Movable; grid.len()];
+    for obstacle in &truth.obstacles {
+        let (columns, rows) = cells_around(grid, &obstacle.exterior);
+        for cy in rows {
+            for cx in columns.clone() {
+                let i = grid.index(cx, cy);
+                if classes[i] == CellClass::Movable {
+                    let c = grid.world_from_cell(cx, cy);
+                    if obstacle.contains(c[0], c[1]) {
+                        classes[i] = CellClass::Obstacle;
+                    }
+                }
+            }
+        }
+    }
+    classes
+}
+
+/// The columns and rows of the cells within a cell of a ring's extent (all of them when a
+/// vertex is not finite).
+fn cells_around(grid: &GridSpec, ring: &[[f64; 2]]) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+    let all = (0..grid.width, 0..grid.height);
+    if ring.iter().flatten().any(|v| !v.is_finite()) {
+        return all;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for v in ring {
+        for k in 0..2 {
+            (lo[k], hi[k]) = (lo[k].min(v[k]), hi[k].max(v[k]));
+        }
+    }
+    if lo[0] > hi[0] {
+        return (0..0, 0..0);
+    }
+    // Cells a whole cell beyond the extent each way are outside it, whatever the rounding.
+    let span = |lo: f64, hi: f64, min: f64, n: usize| {
+        let first = ((lo - min) / grid.cell_m).floor() - 1.0;
+        let last = ((hi - min) / grid.cell_m).ceil() + 1.0;
+        (first.clamp(0.0, n as f64) as usize)..(last.clamp(0.0, n as f64) as usize)
+    };
+    (span(lo[0], hi[0], grid.min_x, grid.width), span(lo[1], hi[1], grid.min_y, grid.height))
 }
 
 /// CRR of `map` against `truth` (same grid).
@@ -306,6 +345,46 @@ mod tests {
         m[grid.index(6, 7)] = CellClass::Obstacle;
         assert_eq!(path_recognition(&grid, &m, &truth, &rule), 0.0);
         assert_eq!(crr(&m, &t), 0.97);
+    }
+
+    #[test]
+    fn the_true_classes_are_the_truth_at_every_cell_centre() {
+        // Random concave rings with holes, on and off a 30 × 20 grid of 0.7 m cells: the cells
+        // around each outline give the classes that asking every centre gives.
+        let grid = GridSpec::covering(Bounds { min_x: -3.0, min_y: 2.0, max_x: 18.0, max_y: 16.0 }, 0.7).unwrap();
+        let mut rng = crate::rng::Rng::new(9);
+        let ring = |rng: &mut crate::rng::Rng, centre: [f64; 2], r: f64| -> Vec<[f64; 2]> {
+            let n = 3 + rng.below(9);
+            (0..n)
+                .map(|k| {
+                    let a = k as f64 / n as f64 * std::f64::consts::TAU;
+                    let d = r * rng.range(0.2, 1.0);
+                    [centre[0] + d * a.cos(), centre[1] + d * a.sin()]
+                })
+                .collect()
+        };
+        let mut obstacles_seen = 0;
+        for _ in 0..200 {
+            let obstacles: Vec<Polygon> = (0..1 + rng.below(4))
+                .map(|_| {
+                    let centre = [rng.range(-8.0, 24.0), rng.range(-3.0, 21.0)];
+                    let r = rng.range(0.3, 9.0);
+                    let holes = if rng.below(2) == 0 { vec![ring(&mut rng, centre, r * 0.4)] } else { vec![] };
+                    Polygon { exterior: ring(&mut rng, centre, r), holes }
+                })
+                .collect();
+            let truth = Truth { obstacles, paths: vec![] };
+            let every: Vec<CellClass> = (0..grid.len())
+                .map(|i| {
+                    let (cx, cy) = grid.coords(i);
+                    let c = grid.world_from_cell(cx, cy);
+                    if truth.is_obstacle(c[0], c[1]) { CellClass::Obstacle } else { CellClass::Movable }
+                })
+                .collect();
+            assert_eq!(truth_classes(&grid, &truth), every);
+            obstacles_seen += every.iter().filter(|c| **c == CellClass::Obstacle).count();
+        }
+        assert!(obstacles_seen > 1000, "{obstacles_seen} obstacle cells in all");
     }
 
     #[test]
