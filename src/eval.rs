@@ -130,10 +130,9 @@ pub fn path_obstructed(grid: &GridSpec, map: &[CellClass], path: &[[f64; 2]], ru
 /// The samples `s` of `steps` along a→b (at a + (s / steps)·(b − a)) that may lie on the grid: all
 /// those within a cell of it, and one more each side.
 fn samples_near_grid(grid: &GridSpec, a: [f64; 2], b: [f64; 2], steps: usize) -> std::ops::Range<usize> {
-    let margin = grid.cell_m;
-    let lo = [grid.min_x - margin, grid.min_y - margin];
-    let hi =
-        [grid.min_x + grid.width as f64 * grid.cell_m + margin, grid.min_y + grid.height as f64 * grid.cell_m + margin];
+    let (margin, extent) = (grid.cell_m, grid.bounds());
+    let lo = [extent.min_x - margin, extent.min_y - margin];
+    let hi = [extent.max_x + margin, extent.max_y + margin];
     // The part of the segment inside [lo, hi], as fractions of it (Liang–Barsky).
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for k in 0..2 {

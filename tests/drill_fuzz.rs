@@ -110,11 +110,12 @@ proptest! {
 
     #[test]
     fn extreme_numbers_in_a_drill_never_panic_the_engine_or_the_evaluation(
-        changes in prop::collection::vec((0usize..5, any::<usize>(), 0usize..VALUES.len()), 1..5)
+        changes in prop::collection::vec((any::<usize>(), any::<usize>(), 0usize..VALUES.len()), 1..5)
     ) {
         let mut files = example();
         for (file, at, value) in changes {
-            let bytes = &mut files[file % 5].1;
+            let count = files.len();
+            let bytes = &mut files[file % count].1;
             let spots = numbers(bytes);
             if let Some(spot) = spots.get(at % spots.len().max(1)).cloned() {
                 bytes.splice(spot, VALUES[value].bytes());
