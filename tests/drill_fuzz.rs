@@ -10,12 +10,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod folders;
+mod fuzzing;
 
 use folders::example;
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
-use rescuemap::engine::{Engine, EngineConfig, Method};
-use rescuemap::eval::{EvalError, evaluate};
+use rescuemap::engine::{EngineConfig, Method};
 use rescuemap::formats::{self, Limits};
 
 /// Where the numbers of a file are: runs of digits, signs, points and exponents that hold a
@@ -69,44 +68,15 @@ const VALUES: [&str; 24] = [
     "1e300",
 ];
 
-fn config() -> ProptestConfig {
-    ProptestConfig {
-        cases: std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(24),
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
-            "tests/fuzz-regressions/proptest-regressions-drill.txt",
-        ))),
-        ..ProptestConfig::default()
-    }
-}
-
-/// Loads the files and, when they load, sets the drill up, ingests it with every method and
-/// scores the end (or, without truth, takes the last window's map).
+/// Loads the files and, when they load, runs the drill through everything after the readers.
 fn run_everything(files: Vec<(String, Vec<u8>)>) {
-    let Ok(loaded) = formats::load_files(files, &Limits::default()) else { return };
-    let drill = loaded.drill;
-    match evaluate(&drill, &Method::ALL, f64::MAX, 1, &[]) {
-        Ok(report) => {
-            for curve in &report.methods {
-                assert!(!curve.points.is_empty(), "{:?} scored nothing", curve.method);
-            }
-        }
-        Err(EvalError::NoTruth) => {
-            for method in Method::ALL {
-                if let Ok(config) = EngineConfig::for_drill(&drill, method)
-                    && let Ok((engine, _)) = Engine::run(&drill, config)
-                    && !engine.is_empty()
-                {
-                    let _ = engine.snapshot(engine.len() - 1);
-                }
-            }
-        }
-        // Refused: the engine could not hold it, with a message.
-        Err(e) => assert!(!e.to_string().is_empty()),
+    if let Ok(loaded) = formats::load_files(files, &Limits::default()) {
+        fuzzing::run_everything(&loaded.drill);
     }
 }
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(fuzzing::config(24, "tests/fuzz-regressions/proptest-regressions-drill.txt"))]
 
     #[test]
     fn extreme_numbers_in_a_drill_never_panic_the_engine_or_the_evaluation(

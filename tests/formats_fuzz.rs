@@ -11,10 +11,10 @@
 use std::io::Write;
 
 mod folders;
+mod fuzzing;
 
 use folders::{example, files_in, repo};
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
 use rescuemap::formats::{self, ErrorKind, FormatError, Limits, Loaded, bundle};
 
 fn seeds() -> Vec<(String, Vec<u8>)> {
@@ -36,18 +36,6 @@ fn check(r: &Result<Loaded, FormatError>) {
             assert!(d.scans.iter().all(|s| usize::from(s.node) < n && s.ranges_m.iter().all(|r| r.is_finite())));
             assert!(d.fixes.windows(2).all(|w| w[0].t_s <= w[1].t_s));
         }
-    }
-}
-
-fn config() -> ProptestConfig {
-    ProptestConfig {
-        // Enough to find the shallow bugs on every run without slowing the suite; raise with
-        // PROPTEST_CASES for a longer hunt.
-        cases: std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(64),
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
-            "tests/fuzz-regressions/proptest-regressions.txt",
-        ))),
-        ..ProptestConfig::default()
     }
 }
 
@@ -132,7 +120,9 @@ fn gz(bytes: &[u8]) -> Vec<u8> {
 }
 
 proptest! {
-    #![proptest_config(config())]
+    // Enough to find the shallow bugs on every run without slowing the suite; raise with
+    // PROPTEST_CASES for a longer hunt.
+    #![proptest_config(fuzzing::config(64, "tests/fuzz-regressions/proptest-regressions.txt"))]
 
     #[test]
     fn random_bytes_never_panic(name in prop::sample::select(NAMES.to_vec()), bytes in prop::collection::vec(any::<u8>(), 0..2048)) {
