@@ -1,16 +1,25 @@
 //! The viewer driven through its widgets (egui_kittest, no GPU): loading a drill by a drop,
 //! switching every layer on, scrubbing, playing, a bad file that must leave the open drill
-//! alone, and the touch layout on a landscape and a portrait tablet.
+//! alone, the touch layout on a landscape and a portrait tablet, and drills with extreme
+//! numbers shown in every way the viewer can show them.
 #![cfg(all(feature = "app", not(target_arch = "wasm32")))]
 #![allow(clippy::unwrap_used)]
+
+mod folders;
+mod fuzzing;
 
 use egui::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
+use proptest::prelude::*;
 use rescuemap::app::ViewerApp;
+use rescuemap::app::command::Command;
 use rescuemap::app::layers::LayerKind;
+use rescuemap::app::overlays::OverlaySettings;
 use rescuemap::app::plots::shown_weights;
+use rescuemap::app::settings::InfoTab;
 use rescuemap::app::settings::Settings;
+use rescuemap::app::time_control::TimeCommand;
 use rescuemap::engine::Method;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -329,4 +338,118 @@ fn real_logs_open_on_their_own() {
         assert_eq!(session.done(Method::Adaptive), session.total());
         assert!(app.shown().is_some(), "{name}: no map shown");
     }
+}
+
+/// Shows the open drill in every way the viewer can: every layer and overlay on, every method
+/// (every window of the first, the first, a middle and the last of the others), the inspector
+/// pinned on cells across the grid, each tab in portrait.
+fn show_everything(h: &mut Harness<'_, ViewerApp>) {
+    // Each command, then its frames tessellated as eframe does before handing them to the GPU.
+    let run = |h: &mut Harness<'_, ViewerApp>, c: Command| {
+        h.state_mut().push(c);
+        h.run_steps(2);
+        let out = h.output();
+        let _ = h.ctx.tessellate(out.shapes.clone(), out.pixels_per_point);
+    };
+    for kind in LayerKind::ALL {
+        run(h, Command::SetVisible(kind, true));
+    }
+    let all = OverlaySettings {
+        nodes: true,
+        labels: true,
+        trails: true,
+        trail_windows: 1000,
+        scans: true,
+        links: true,
+        placements: true,
+    };
+    run(h, Command::SetOverlays(all));
+    let Some(session) = h.state().session() else { return };
+    let (total, cells) = (session.total(), session.config().grid.len());
+    for method in Method::ALL {
+        run(h, Command::SelectMethod(method));
+        settle(h);
+        // Every window of the first method, three of the others.
+        let windows: Vec<usize> =
+            if method == Method::ALL[0] { (0..total).collect() } else { vec![0, total / 2, total.saturating_sub(1)] };
+        for k in windows {
+            run(h, Command::Time(TimeCommand::Seek(k)));
+            for cell in [0, cells / 3, cells.saturating_sub(1)] {
+                run(h, Command::Pin(Some(cell)));
+            }
+        }
+    }
+    run(h, Command::Time(TimeCommand::Play));
+    h.set_size(egui::vec2(800.0, 1280.0));
+    for tab in [InfoTab::Layers, InfoTab::Inspector, InfoTab::Weights] {
+        run(h, Command::SetTab(tab));
+    }
+    run(h, Command::FitToSite);
+}
+
+proptest! {
+    // Each case loads a drill and shows it some 300 times: a few cases on every run; raise with
+    // PROPTEST_CASES for a longer hunt.
+    #![proptest_config(fuzzing::config(6, "tests/fuzz-regressions/proptest-regressions-viewer.txt"))]
+
+    /// Drills with extreme numbers, dropped on the viewer: each one is shown every way, or
+    /// refused with a message that leaves nothing open.
+    #[test]
+    fn extreme_numbers_in_a_drill_never_panic_the_viewer(changes in fuzzing::number_changes()) {
+        let mut files = folders::example();
+        fuzzing::change_numbers(&mut files, &changes);
+        let mut h = harness([1280.0, 800.0]);
+        h.state_mut().push(Command::OpenFiles(files));
+        settle(&mut h);
+        prop_assert!(h.state().session().is_some() != h.state().error().is_some());
+        show_everything(&mut h);
+    }
+}
+
+/// The example drill's files with `from` replaced by `to` in one of them.
+fn replace(files: &mut [(String, Vec<u8>)], name: &str, from: &str, to: &str) {
+    let f = files.iter_mut().find(|(n, _)| n == name).unwrap();
+    let text = String::from_utf8(f.1.clone()).unwrap();
+    assert!(text.contains(from), "{name} has no {from:?}");
+    f.1 = text.replacen(from, to, 1).into_bytes();
+}
+
+/// A drill of one window of 10²⁰ s: the weights and the scores have a time axis (egui_plot's
+/// bounds around the one point had no width, which it asserts against).
+#[test]
+fn a_drill_of_one_endless_window_is_plotted() {
+    let mut files = folders::example();
+    replace(&mut files, "drill.json", "\"window_s\": 1.0", "\"window_s\": 1e20");
+    let mut h = harness([1280.0, 800.0]);
+    h.state_mut().push(Command::OpenFiles(files));
+    settle(&mut h);
+    assert_eq!(h.state().session().unwrap().total(), 1);
+    h.set_size(egui::vec2(800.0, 1280.0));
+    h.state_mut().push(Command::SetTab(InfoTab::Weights));
+    h.run_steps(3);
+    h.get_by_label_contains("Outdoor W");
+    h.get_by_label_contains("Cell recognition (solid)");
+}
+
+/// A GPS glitch puts n02 2·10⁵ km east for one second, inside the drill's (huge) radio range,
+/// and n01's beacon goes unheard there: the not-heard link is dashed only where it is on the
+/// screen (before, its dashes filled the memory).
+#[test]
+fn a_link_to_a_node_far_off_the_site_is_drawn() {
+    let mut files = folders::example();
+    replace(&mut files, "drill.json", "\"radio_range_m\": 50.0", "\"radio_range_m\": 1e300");
+    replace(&mut files, "positions.csv", "\n5,n02,8,", "\n5,n02,1e9,");
+    replace(&mut files, "beacons.csv", "5.102,n01,5,n02\n", "");
+    let mut h = harness([1280.0, 800.0]);
+    h.state_mut().push(Command::OpenFiles(files));
+    settle(&mut h);
+    let window = h.state().session().unwrap().window(5).unwrap();
+    let from_n01 = window.comms.iter().find(|c| c.sender == 0).unwrap();
+    assert!(from_n01.links.iter().any(|l| l.receiver == 1 && !l.heard && l.distance_m > 1e8), "{from_n01:?}");
+    h.state_mut().push(Command::SetOverlays(OverlaySettings { links: true, ..OverlaySettings::default() }));
+    h.state_mut().push(Command::Time(TimeCommand::Seek(5)));
+    h.run_steps(2);
+    assert_eq!(h.state().time().window(), 5);
+    let shapes = h.output().shapes.len();
+    assert!(shapes < 5000, "{shapes} shapes");
 }

@@ -13,60 +13,10 @@ mod folders;
 mod fuzzing;
 
 use folders::example;
+use fuzzing::{change_numbers, number_changes, numbers};
 use proptest::prelude::*;
 use rescuemap::engine::{EngineConfig, Method};
 use rescuemap::formats::{self, Limits};
-
-/// Where the numbers of a file are: runs of digits, signs, points and exponents that hold a
-/// digit and do not continue a name (the `01` of `n01`).
-fn numbers(bytes: &[u8]) -> Vec<std::ops::Range<usize>> {
-    let part = |b: u8| b.is_ascii_digit() || b"+-.eE".contains(&b);
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < bytes.len() {
-        if part(bytes[i]) && (i == 0 || !bytes[i - 1].is_ascii_alphanumeric()) {
-            let start = i;
-            while i < bytes.len() && part(bytes[i]) {
-                i += 1;
-            }
-            if bytes[start..i].iter().any(u8::is_ascii_digit) && (i == bytes.len() || !bytes[i].is_ascii_alphabetic()) {
-                out.push(start..i);
-            }
-        } else {
-            i += 1;
-        }
-    }
-    out
-}
-
-/// Values that have been, or could be, trouble: zeros, the ends of the number types, huge and
-/// tiny magnitudes, whole turns.
-const VALUES: [&str; 24] = [
-    "0",
-    "-0",
-    "1e308",
-    "-1e308",
-    "1e-320",
-    "1e9",
-    "-1e9",
-    "1e15",
-    "4294967296",
-    "3.5e38",
-    "-3.5e38",
-    "0.000001",
-    "-1",
-    "360",
-    "1e5",
-    "99999999999999999999",
-    "1e-9",
-    "65536",
-    "2147483648",
-    "0.5",
-    "-0.5",
-    "1000",
-    "7",
-    "1e300",
-];
 
 /// Loads the files and, when they load, runs the drill through everything after the readers.
 fn run_everything(files: Vec<(String, Vec<u8>)>) {
@@ -79,18 +29,9 @@ proptest! {
     #![proptest_config(fuzzing::config(24, "tests/fuzz-regressions/proptest-regressions-drill.txt"))]
 
     #[test]
-    fn extreme_numbers_in_a_drill_never_panic_the_engine_or_the_evaluation(
-        changes in prop::collection::vec((any::<usize>(), any::<usize>(), 0usize..VALUES.len()), 1..5)
-    ) {
+    fn extreme_numbers_in_a_drill_never_panic_the_engine_or_the_evaluation(changes in number_changes()) {
         let mut files = example();
-        for (file, at, value) in changes {
-            let count = files.len();
-            let bytes = &mut files[file % count].1;
-            let spots = numbers(bytes);
-            if let Some(spot) = spots.get(at % spots.len().max(1)).cloned() {
-                bytes.splice(spot, VALUES[value].bytes());
-            }
-        }
+        change_numbers(&mut files, &changes);
         run_everything(files);
     }
 }

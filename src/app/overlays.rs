@@ -61,6 +61,48 @@ pub struct OverlayData<'a> {
     pub max_step_m: f64,
 }
 
+/// A not-heard link is dashed: 6 px on, 4 px off.
+const DASH_PX: f32 = 6.0;
+const GAP_PX: f32 = 4.0;
+
+/// The part of the segment a–b inside `rect` (Liang–Barsky), or `None` when no part of it is,
+/// or when an end is not a finite screen point.
+fn clip_segment(a: Pos2, b: Pos2, rect: Rect) -> Option<[Pos2; 2]> {
+    if !(a.is_finite() && b.is_finite()) {
+        return None;
+    }
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0_f32, 1.0_f32);
+    // Each side: the segment is inside where p·t ≤ q.
+    for (p, q) in [(-d.x, a.x - rect.min.x), (d.x, rect.max.x - a.x), (-d.y, a.y - rect.min.y), (d.y, rect.max.y - a.y)]
+    {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else if p < 0.0 {
+            t0 = t0.max(q / p);
+        } else {
+            t1 = t1.min(q / p);
+        }
+    }
+    (t0 <= t1).then(|| [a + d * t0, a + d * t1])
+}
+
+/// The dashes of the link a–b that fall in `clip`. Each dash is a shape, so the link is cut to
+/// the screen first: a node placed thousands of kilometres away (a GPS glitch, a wrong origin)
+/// would otherwise mean billions of dashes. The pattern stays where it is along a–b while the
+/// map is panned.
+fn link_dashes(a: Pos2, b: Pos2, clip: Rect, stroke: Stroke) -> Vec<Shape> {
+    let period = DASH_PX + GAP_PX;
+    let Some([start, end]) = clip_segment(a, b, clip.expand(period)) else { return Vec::new() };
+    let length = (b - a).length();
+    // Back to where a period begins, measured from a.
+    let back = (start - a).length() % period;
+    let start = if length > 0.0 { start - (b - a) * (back / length) } else { start };
+    Shape::dashed_line(&[start, end], stroke, DASH_PX, GAP_PX)
+}
+
 fn hit_points(scan: &Scan, xy: [f64; 2], yaw_rad: f64, lrs: &LrsParams, tf: &ScreenFromWorld) -> Vec<Pos2> {
     let stride = scan.ranges_m.len().div_ceil(MAX_BEAMS_DRAWN).max(1);
     scan.ranges_m
@@ -91,19 +133,17 @@ fn node_colour(node: Option<&NodeInfo>) -> Color32 {
 pub fn draw_overlays(painter: &Painter, tf: &ScreenFromWorld, data: &OverlayData<'_>, settings: &OverlaySettings) {
     let Some(window) = data.windows.get(data.k) else { return };
     if settings.links {
+        let clip = painter.clip_rect();
         for log in &window.comms {
             let a = tf.pos(log.from);
             for link in &log.links {
                 let b = tf.pos(link.to);
                 if link.heard {
-                    painter.line_segment([a, b], Stroke::new(1.5, HEARD.gamma_multiply(0.8)));
+                    if let Some(ends) = clip_segment(a, b, clip) {
+                        painter.line_segment(ends, Stroke::new(1.5, HEARD.gamma_multiply(0.8)));
+                    }
                 } else {
-                    painter.extend(Shape::dashed_line(
-                        &[a, b],
-                        Stroke::new(1.5, NOT_HEARD.gamma_multiply(0.8)),
-                        6.0,
-                        4.0,
-                    ));
+                    painter.extend(link_dashes(a, b, clip, Stroke::new(1.5, NOT_HEARD.gamma_multiply(0.8))));
                 }
             }
         }
@@ -181,6 +221,51 @@ pub fn draw_overlays(painter: &Painter, tf: &ScreenFromWorld, data: &OverlayData
                     Color32::from_gray(20),
                 );
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SCREEN: Rect = Rect { min: Pos2::new(0.0, 0.0), max: Pos2::new(1280.0, 800.0) };
+
+    #[test]
+    fn a_segment_is_cut_at_the_edges_it_crosses() {
+        let inside = [Pos2::new(10.0, 10.0), Pos2::new(500.0, 300.0)];
+        assert_eq!(clip_segment(inside[0], inside[1], SCREEN), Some(inside));
+        let [s, e] = clip_segment(Pos2::new(-100.0, 400.0), Pos2::new(1380.0, 400.0), SCREEN).unwrap();
+        assert!((s.x - 0.0).abs() < 1e-3 && (e.x - 1280.0).abs() < 1e-3 && s.y == 400.0 && e.y == 400.0);
+        let [s, e] = clip_segment(Pos2::new(640.0, 400.0), Pos2::new(640.0, -4e9), SCREEN).unwrap();
+        assert!(s == Pos2::new(640.0, 400.0) && (e.y - 0.0).abs() < 1.0 && e.x == 640.0, "{e:?}");
+        // Beside the screen, or past one of its corners.
+        assert_eq!(clip_segment(Pos2::new(-10.0, 0.0), Pos2::new(-10.0, 800.0), SCREEN), None);
+        assert_eq!(clip_segment(Pos2::new(1200.0, -100.0), Pos2::new(1400.0, 100.0), SCREEN), None);
+        assert_eq!(clip_segment(Pos2::new(10.0, 10.0), Pos2::new(f32::INFINITY, 10.0), SCREEN), None);
+        assert_eq!(clip_segment(Pos2::new(f32::NAN, 10.0), Pos2::new(10.0, 10.0), SCREEN), None);
+    }
+
+    #[test]
+    fn a_link_to_a_node_far_off_the_site_is_dashed_only_on_screen() {
+        let stroke = Stroke::new(1.5, NOT_HEARD);
+        // 10⁹ px long (a node 2.5·10⁵ km away at 4 px/m): about one dash per 10 px of screen.
+        let far = link_dashes(Pos2::new(640.0, 400.0), Pos2::new(1e9, 400.0), SCREEN, stroke);
+        assert!((60..=70).contains(&far.len()), "{} dashes", far.len());
+        // A link across the screen: the dashes that are drawn are the same wherever it ends.
+        let (a, b) = (Pos2::new(100.0, 300.0), Pos2::new(1000.0, 300.0));
+        let whole = link_dashes(a, b, Rect::EVERYTHING, stroke);
+        let cut = link_dashes(a, b, Rect::from_min_max(Pos2::new(503.0, 0.0), Pos2::new(1280.0, 800.0)), stroke);
+        assert_eq!(whole.len(), 90);
+        let ends = |s: &Shape| match s {
+            Shape::LineSegment { points, .. } => points[0].x,
+            other => panic!("{other:?}"),
+        };
+        let starts: Vec<f32> = whole.iter().map(ends).filter(|&x| x >= 490.0).collect();
+        let cut_starts: Vec<f32> = cut.iter().map(ends).collect();
+        assert_eq!(cut_starts.len(), starts.len());
+        for (x, y) in starts.iter().zip(&cut_starts) {
+            assert!((x - y).abs() < 1e-3, "{x} against {y}");
         }
     }
 }

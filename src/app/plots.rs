@@ -74,6 +74,15 @@ pub fn shown_weights(method: Method, r: &WindowRecord, indoor: bool) -> [(f64, f
     }
 }
 
+/// The drill's time from the start of its first window to the end of its last. The time plots
+/// span all of it, so that their axis stays put while windows are ingested, and so that a drill
+/// of one window still has a time axis: the auto bounds around a single point at 10²⁰ s have
+/// no width.
+fn drill_span(session: &Session) -> (f64, f64) {
+    let w = &session.windows.windows;
+    (w.first().map_or(0.0, |w| w.t0_s), w.last().map_or(1.0, |w| w.t1_s))
+}
+
 /// The window whose end time is at or after `t_s`.
 fn window_at(session: &Session, t_s: f64) -> usize {
     let w = &session.windows.windows;
@@ -107,8 +116,11 @@ fn weight_plot(
     let entries: &[(&str, usize)] = if indoor { &INDOOR } else { &OUTDOOR };
     let series: Vec<[(f64, f64); 5]> = records.iter().map(|r| shown_weights(method, r, indoor)).collect();
     let now = session.window(k).map_or(0.0, |w| w.t1_s);
+    let (t0, t1) = drill_span(session);
     let response = Plot::new(id)
         .height(150.0)
+        .include_x(t0)
+        .include_x(t1)
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
@@ -195,8 +207,11 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
     ui.label("Cell recognition (solid) and path recognition (dashed) against the truth");
     let now = session.window(k).map_or(0.0, |w| w.t1_s);
     let baseline = session.baseline_crr();
+    let (t0, t1) = drill_span(session);
     let response = Plot::new("scores")
         .height(170.0)
+        .include_x(t0)
+        .include_x(t1)
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)

@@ -1,7 +1,8 @@
-//! What the property tests share: their configuration, and running a loaded drill through
-//! everything that comes after the readers.
+//! What the property tests share: their configuration, the numbers they change and the values
+//! they put there, and running a loaded drill through everything that comes after the readers.
 #![allow(dead_code)]
 
+use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence};
 use rescuemap::drill::Drill;
 use rescuemap::engine::{Engine, EngineConfig, Method};
@@ -38,5 +39,74 @@ pub fn run_everything(drill: &Drill) {
             }
         }
         Err(e) => assert!(!e.to_string().is_empty()),
+    }
+}
+
+/// Where the numbers of a file are: runs of digits, signs, points and exponents that hold a
+/// digit and do not continue a name (the `01` of `n01`).
+pub fn numbers(bytes: &[u8]) -> Vec<std::ops::Range<usize>> {
+    let part = |b: u8| b.is_ascii_digit() || b"+-.eE".contains(&b);
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        if part(bytes[i]) && (i == 0 || !bytes[i - 1].is_ascii_alphanumeric()) {
+            let start = i;
+            while i < bytes.len() && part(bytes[i]) {
+                i += 1;
+            }
+            if bytes[start..i].iter().any(u8::is_ascii_digit) && (i == bytes.len() || !bytes[i].is_ascii_alphabetic()) {
+                out.push(start..i);
+            }
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+/// Values that have been, or could be, trouble: zeros, the ends of the number types, huge and
+/// tiny magnitudes, whole turns.
+pub const VALUES: [&str; 24] = [
+    "0",
+    "-0",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "1e9",
+    "-1e9",
+    "1e15",
+    "4294967296",
+    "3.5e38",
+    "-3.5e38",
+    "0.000001",
+    "-1",
+    "360",
+    "1e5",
+    "99999999999999999999",
+    "1e-9",
+    "65536",
+    "2147483648",
+    "0.5",
+    "-0.5",
+    "1000",
+    "7",
+    "1e300",
+];
+
+/// Changes to a drop's files: which file, which of its numbers, which of [`VALUES`] (each
+/// modulo the count).
+pub fn number_changes() -> impl Strategy<Value = Vec<(usize, usize, usize)>> {
+    prop::collection::vec((any::<usize>(), any::<usize>(), 0usize..VALUES.len()), 1..5)
+}
+
+/// Puts the values into the files' numbers.
+pub fn change_numbers(files: &mut [(String, Vec<u8>)], changes: &[(usize, usize, usize)]) {
+    for &(file, at, value) in changes {
+        let count = files.len();
+        let bytes = &mut files[file % count].1;
+        let spots = numbers(bytes);
+        if let Some(spot) = spots.get(at % spots.len().max(1)).cloned() {
+            bytes.splice(spot, VALUES[value].bytes());
+        }
     }
 }
