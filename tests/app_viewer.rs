@@ -404,6 +404,33 @@ proptest! {
         prop_assert!(h.state().session().is_some() != h.state().error().is_some());
         show_everything(&mut h);
     }
+
+    /// The GPS and laser logs of `tests/fuzz-regressions/seeds` with extreme numbers (each
+    /// NMEA sentence with its checksum made right again): dropped on their own, or added to the
+    /// open example drill, which stays open when they are refused.
+    #[test]
+    fn extreme_numbers_in_a_log_never_panic_the_viewer(
+        which in any::<usize>(),
+        add in any::<bool>(),
+        changes in fuzzing::number_changes(),
+    ) {
+        let seeds = folders::files_in(&folders::repo("tests/fuzz-regressions/seeds"));
+        let mut log = vec![seeds[which % seeds.len()].clone()];
+        fuzzing::change_numbers(&mut log, &changes);
+        if log[0].0.ends_with(".nmea") {
+            log[0].1 = fuzzing::nmea_checksums(&log[0].1);
+        }
+        let mut h = harness([1280.0, 800.0]);
+        if add {
+            load_example(&mut h);
+            h.state_mut().push(Command::SetAddToOpen(true));
+            h.step();
+        }
+        h.state_mut().push(Command::OpenFiles(log));
+        settle(&mut h);
+        prop_assert!(h.state().session().is_some() || h.state().error().is_some());
+        show_everything(&mut h);
+    }
 }
 
 /// The example drill's files with `from` replaced by `to` in one of them.

@@ -205,6 +205,16 @@ fn seeds_load_cleanly() {
 }
 
 #[test]
+fn nmea_checksums_are_made_right_again() {
+    // The seed's checksums are right: unchanged. A changed sentence gets the checksum of its
+    // new text (the receiver's rule: XOR of the bytes between `$` and `*`).
+    let (_, nmea) = seeds().into_iter().find(|(n, _)| n.ends_with(".nmea")).unwrap();
+    assert_eq!(fuzzing::nmea_checksums(&nmea), nmea);
+    let changed = fuzzing::nmea_checksums(b"$GPGGA,090000.00,3449.3560,N,13531.4160,E,1,08,1.0,10.0,M,35.0,M,,*00\r\n");
+    assert_eq!(changed, b"$GPGGA,090000.00,3449.3560,N,13531.4160,E,1,08,1.0,10.0,M,35.0,M,,*57\r\n");
+}
+
+#[test]
 fn nasty_inputs_have_known_outcomes() {
     use ErrorKind::*;
     // Each case folder is one drop; `None` means it loads.

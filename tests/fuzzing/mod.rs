@@ -110,3 +110,22 @@ pub fn change_numbers(files: &mut [(String, Vec<u8>)], changes: &[(usize, usize,
         }
     }
 }
+
+/// An NMEA log with each sentence's checksum made right again, so that changed sentences are
+/// read instead of skipped.
+pub fn nmea_checksums(bytes: &[u8]) -> Vec<u8> {
+    let text = String::from_utf8_lossy(bytes);
+    let mut out = String::with_capacity(text.len());
+    for line in text.split_inclusive('\n') {
+        match (line.strip_prefix('$'), line.rfind('*')) {
+            (Some(_), Some(star)) if line.len() >= star + 3 && line.is_char_boundary(star + 3) => {
+                let sum = line.as_bytes()[1..star].iter().fold(0u8, |a, b| a ^ b);
+                out.push_str(&line[..=star]);
+                out.push_str(&format!("{sum:02X}"));
+                out.push_str(&line[star + 3..]);
+            }
+            _ => out.push_str(line),
+        }
+    }
+    out.into_bytes()
+}
