@@ -13,6 +13,7 @@ use crate::drill::{Drill, Truth};
 use crate::engine::{
     CellClass, Engine, EngineConfig, EngineError, Estimate, GridSpec, IndoorWeightSet, Method, WeightSet,
 };
+use crate::num::Num;
 use serde::Serialize;
 
 /// The true class of every cell (at its centre): [`Truth::is_obstacle`] of the centre.
@@ -169,7 +170,7 @@ pub fn path_recognition(grid: &GridSpec, map: &[CellClass], truth: &Truth, rule:
 pub enum EvalError {
     #[error("the drill has no ground truth (truth.geojson), so there is nothing to score against")]
     NoTruth,
-    #[error("the evaluation step must be a positive number of seconds, got {0}")]
+    #[error("the evaluation step must be a positive number of seconds, got {}", Num(*.0))]
     BadStep(f64),
     #[error(transparent)]
     Engine(#[from] EngineError),

@@ -12,6 +12,7 @@ pub mod engine;
 pub mod eval;
 pub mod export;
 pub mod formats;
+pub mod num;
 pub mod rng;
 pub mod sim;
 pub mod varint;

@@ -62,6 +62,15 @@ fn the_drills_that_were_trouble_are_refused_or_scored() {
     .drill;
     let e = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap_err();
     assert!(e.to_string().starts_with("\"pdr_sigma_m\" is 4294967296"), "{e}");
+    // And one of 10³⁰⁰ m is quoted as that, not as 301 digits.
+    let drill = formats::load_files(
+        with("drill.json", "\"gps_sigma_m\": 1.7320508075688772", "\"gps_sigma_m\": 1e300"),
+        &Limits::default(),
+    )
+    .unwrap()
+    .drill;
+    let e = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap_err().to_string();
+    assert!(e.starts_with("\"gps_sigma_m\" is 1e300: at 1 m cells it may be at most 333.3 m"), "{e}");
     // A truth path out to x = −10⁹: scored like the part of it on the site.
     let far = with("truth.geojson", "[41.0,5.0]", "[-1e9,5.0]");
     run_everything(far);

@@ -99,6 +99,17 @@ fn time_going_backwards_names_both_lines() {
 }
 
 #[test]
+fn extreme_values_are_quoted_short() {
+    // Plain digits would make 1e300 three hundred characters of a message.
+    let l = with_manifest("positions.csv", &positions_with(&[(18, "1e300,n01,1,2,0")])).unwrap();
+    let w = l.warnings.join("\n");
+    assert!(w.contains("line 20: time goes backwards for node \"n01\": t = 18 s after t = 1e300 s on line 18"), "{w}");
+    let manifest = MANIFEST.replace("\"start\"", "\"radio_range_m\": -1e308, \"start\"");
+    let e = assert_error(load(vec![f("drill.json", manifest)]), ErrorKind::BadValue, "drill.json");
+    assert!(e.message.ends_with("\"radio_range_m\" is -1e308: expected a number above 0"), "{e}");
+}
+
+#[test]
 fn nan_and_infinity_are_refused_as_not_finite() {
     let e = assert_error(
         with_manifest("positions.csv", "t,node,x,y,indoor\n0,n01,NaN,2,0\n"),

@@ -5,6 +5,7 @@ use super::load::read_drill_path;
 use crate::drill::Drill;
 use crate::engine::{Engine, EngineConfig, Estimate, IndoorWeightSet, Method, WeightSet};
 use crate::formats::{self, Limits};
+use crate::num::Num;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -112,7 +113,7 @@ pub fn fuse(
     let dt = config.window.window_s;
     let n = match until_s {
         Some(t) if t.is_finite() && t >= 0.0 => ((t / dt).round() as usize).clamp(1, windows.windows.len()),
-        Some(t) => bail!("--until must be a time in seconds from the drill start, got {t}"),
+        Some(t) => bail!("--until must be a time in seconds from the drill start, got {}", Num(t)),
         None => windows.windows.len(),
     };
     let mut engine = Engine::new(config);
@@ -133,10 +134,10 @@ pub fn fuse(
     eprintln!(
         "{} at {:.0} s ({method}): {} × {} cells of {} m, {:.1} % obstacle → {}.{{pgm,yaml,png}}",
         drill.config.name,
-        windows.windows[k].t1_s,
+        Num(windows.windows[k].t1_s),
         map.grid.width,
         map.grid.height,
-        map.grid.cell_m,
+        Num(map.grid.cell_m),
         100.0 * map.obstacle_share(),
         prefix.display()
     );
@@ -202,7 +203,7 @@ pub fn eval(
     }
     println!();
     for (i, t) in times.iter().enumerate() {
-        print!("{t:>10.0}");
+        print!("{:>10}", format!("{:.0}", Num(*t)));
         for m in &report.methods {
             match m.points.get(i) {
                 Some(p) => print!(" {:>11.1} % {:>4.0} %", 100.0 * p.crr, 100.0 * p.path_recognition),

@@ -4,6 +4,7 @@
 //! cells are stored row by row from the south-west corner (row 0 is the smallest y).
 
 use crate::drill::Bounds;
+use crate::num::Num;
 use serde::{Deserialize, Serialize};
 
 /// Grids larger than this are refused: 16 M cells of 12 channels is already 800 MB.
@@ -20,13 +21,16 @@ pub struct GridSpec {
 
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum GridError {
-    #[error("cell size must be a positive number of metres, got {0}")]
+    #[error("cell size must be a positive number of metres, got {}", Num(*.0))]
     BadCell(f64),
     #[error("the site bounds are not finite or empty: {0:?}")]
     BadBounds(Bounds),
     #[error(
-        "a {width_m:.0} m × {height_m:.0} m site at {cell_m} m cells needs {cells} cells, more than \
-         the {max} this build holds: use larger cells or smaller bounds"
+        "a {:.0} m × {:.0} m site at {} m cells needs {cells} cells, more than the {max} this build \
+         holds: use larger cells or smaller bounds",
+        Num(*.width_m),
+        Num(*.height_m),
+        Num(*.cell_m)
     )]
     TooLarge { width_m: f64, height_m: f64, cell_m: f64, cells: usize, max: usize },
 }

@@ -11,6 +11,7 @@ use super::grid::GridSpec;
 use super::kernel::{self, Kernel, LANES, convolve_add, horizontal_span};
 use super::normals::CHUNK;
 use super::raster::pow2_reciprocal;
+use crate::num::Num;
 use crate::varint;
 use serde::{Deserialize, Serialize};
 
@@ -356,9 +357,10 @@ pub struct KernelTooWide {
 impl std::fmt::Display for KernelTooWide {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let KernelTooWide { key, sigma_m, cell_m, max_m, widening } = *self;
+        let (sigma_m, cell_m, max_m) = (Num(sigma_m), Num(cell_m), Num(max_m));
         write!(f, "\"{key}\" is {sigma_m}: at {cell_m} m cells it may be at most {max_m:.1} m, or its kernel")?;
         if widening != 1.0 {
-            write!(f, " (the widest indoor bin's, {widening}σ)")?;
+            write!(f, " (the widest indoor bin's, {}σ)", Num(widening))?;
         }
         write!(f, " reaches more than {} cells", kernel::MAX_RADIUS_CELLS)
     }

@@ -37,6 +37,7 @@ pub use weights::{Estimate, FilterParams};
 pub use window::{Window, Windows, build_windows};
 
 use crate::drill::Drill;
+use crate::num::Num;
 use crate::rng::Rng;
 use layers::{Channel, DeltaBuilder, Impulses, KernelBank, LayerCache, UNIT, WindowDelta};
 use likelihood::{LabelRules, Labeler, LrsParams};
@@ -50,7 +51,7 @@ pub enum EngineError {
     Grid(#[from] grid::GridError),
     #[error(transparent)]
     Window(#[from] window::WindowError),
-    #[error("{0} must be a positive number, got {1}")]
+    #[error("{} must be a positive number, got {}", .0, Num(*.1))]
     BadParameter(&'static str, f64),
     #[error(transparent)]
     KernelTooWide(#[from] layers::KernelTooWide),

@@ -16,6 +16,7 @@
 use super::pdr::{self, PdrLine, PdrParams, TrackPoint};
 use super::smooth::{SmoothParams, smooth_outdoor};
 use crate::drill::{Drill, NodeId};
+use crate::num::Num;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// Drills longer than this many windows are refused rather than allocated.
@@ -126,9 +127,14 @@ pub struct Windows {
 
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum WindowError {
-    #[error("the window length must be a positive number of seconds, got {0}")]
+    #[error("the window length must be a positive number of seconds, got {}", Num(*.0))]
     BadWindow(f64),
-    #[error("the drill lasts {duration_s:.0} s, {windows} windows of {window_s} s; at most {max} are supported")]
+    #[error(
+        "the drill lasts {:.0} s, {:.0} windows of {} s; at most {max} are supported",
+        Num(*.duration_s),
+        Num(*.windows),
+        Num(*.window_s)
+    )]
     TooLong { duration_s: f64, window_s: f64, windows: f64, max: usize },
 }
 

@@ -17,6 +17,7 @@ use super::error::{ErrorKind, FormatError, RowCheck};
 use super::text;
 use super::unpack::InFile;
 use crate::drill::{NodeId, PositionFix, Scan};
+use crate::num::Num;
 
 /// Out-of-order arrival tolerated before a timestamp counts as broken. The Intel log steps
 /// back by up to 0.86 s between scans.
@@ -256,7 +257,7 @@ fn keep_in_order<T>(name: &str, items: Vec<(u64, T)>, t_of: impl Fn(&T) -> f64, 
                 name,
                 line,
                 ErrorKind::TimeBackwards,
-                format!("time goes backwards: ipc timestamp {t} after {l}"),
+                format!("time goes backwards: ipc timestamp {} after {}", Num(t), Num(l)),
             ));
             continue;
         }

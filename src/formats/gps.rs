@@ -14,6 +14,7 @@ use super::assembly::{Assembly, GeoFix, GeoTime};
 use super::error::{At, ErrorKind, FormatError, RowCheck};
 use super::unpack::InFile;
 use super::{rfc3339, text, wgs84};
+use crate::num::Num;
 
 const DAY_S: f64 = 86_400.0;
 
@@ -78,7 +79,7 @@ pub(crate) fn read_gpx(file: &InFile, asm: &mut Assembly) -> Result<(), FormatEr
                 name,
                 at,
                 ErrorKind::BadValue,
-                format!("({lat}, {lon}) is not a latitude/longitude"),
+                format!("({}, {}) is not a latitude/longitude", Num(lat), Num(lon)),
             ));
             continue;
         }

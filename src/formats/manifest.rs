@@ -13,6 +13,7 @@ use serde_json::Value;
 use super::error::{ErrorKind, FormatError};
 use super::{rfc3339, text, wgs84};
 use crate::drill::{Bounds, DrillConfig, Frame, NodeId, NodeInfo};
+use crate::num::Num;
 
 pub const FILE_NAME: &str = "drill.json";
 /// The `format` value of the manifests this build writes and the newest it reads.
@@ -160,7 +161,7 @@ fn parse_frame(file: &str, text: &str, v: Option<&Value>) -> Result<Frame, Forma
             let lat = origin.get("lat").and_then(Value::as_f64).ok_or_else(|| err("no number \"lat\""))?;
             let lon = origin.get("lon").and_then(Value::as_f64).ok_or_else(|| err("no number \"lon\""))?;
             if !wgs84::is_valid(lat, lon) {
-                return Err(err(&format!("({lat}, {lon}) is not a latitude/longitude")));
+                return Err(err(&format!("({}, {}) is not a latitude/longitude", Num(lat), Num(lon))));
             }
             Ok(Frame::Wgs84 { lat_deg: lat, lon_deg: lon })
         }
@@ -298,7 +299,7 @@ pub(crate) fn validate_config(file: &str, c: &DrillConfig) -> Result<(), FormatE
             return Err(FormatError::file(
                 file,
                 ErrorKind::BadValue,
-                format!("\"{key}\" is {v}: expected a number above 0"),
+                format!("\"{key}\" is {}: expected a number above 0", Num(v)),
             ));
         }
     }
@@ -306,14 +307,14 @@ pub(crate) fn validate_config(file: &str, c: &DrillConfig) -> Result<(), FormatE
         return Err(FormatError::file(
             file,
             ErrorKind::BadValue,
-            format!("\"pdr_sigma_m\" is {}: expected 0 or more", c.pdr_sigma_m),
+            format!("\"pdr_sigma_m\" is {}: expected 0 or more", Num(c.pdr_sigma_m)),
         ));
     }
     if !(c.lrs_max_tilt_deg.is_finite() && (0.0..=90.0).contains(&c.lrs_max_tilt_deg)) {
         return Err(FormatError::file(
             file,
             ErrorKind::BadValue,
-            format!("\"max_tilt_deg\" is {}: expected 0 to 90 degrees", c.lrs_max_tilt_deg),
+            format!("\"max_tilt_deg\" is {}: expected 0 to 90 degrees", Num(c.lrs_max_tilt_deg)),
         ));
     }
     if let Some(b) = c.bounds {

@@ -11,6 +11,7 @@ use super::error::{ErrorKind, FormatError, RowCheck};
 use super::text;
 use super::unpack::InFile;
 use crate::drill::{BeaconEvent, NodeId, PositionFix, Scan};
+use crate::num::Num;
 
 pub const POSITIONS: &str = "positions.csv";
 pub const BEACONS: &str = "beacons.csv";
@@ -128,7 +129,9 @@ impl Clock {
                 line,
                 ErrorKind::TimeBackwards,
                 format!(
-                    "time goes backwards for node \"{node_name}\": t = {t} s after t = {prev} s on line {prev_line}"
+                    "time goes backwards for node \"{node_name}\": t = {} s after t = {} s on line {prev_line}",
+                    Num(t),
+                    Num(*prev)
                 ),
             ));
         }
@@ -190,7 +193,7 @@ pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), Fo
                     &name,
                     line,
                     ErrorKind::BadValue,
-                    format!("({lat}, {lon}) is not a latitude/longitude"),
+                    format!("({}, {}) is not a latitude/longitude", Num(lat), Num(lon)),
                 ));
             }
             clock.check(&name, line, node, id, t_s)?;

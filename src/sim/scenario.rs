@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::SimError;
 use crate::drill::Bounds;
+use crate::num::Num;
 
 /// A whole simulated drill.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -470,14 +471,14 @@ pub(crate) fn ensure(ok: bool, name: &str, message: &str) -> Result<(), SimError
 }
 
 pub(crate) fn finite(v: f64, name: &str) -> Result<(), SimError> {
-    ensure(v.is_finite(), name, &format!("expected a finite number, got {v}"))
+    ensure(v.is_finite(), name, &format!("expected a finite number, got {}", Num(v)))
 }
 
 pub(crate) fn in_range(v: f64, lo: f64, hi: f64, name: &str) -> Result<(), SimError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(field(name, &format!("expected a number in [{lo}, {hi}], got {v}")))
+        Err(field(name, &format!("expected a number in [{}, {}], got {}", Num(lo), Num(hi), Num(v))))
     }
 }
 
