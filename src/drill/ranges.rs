@@ -123,6 +123,14 @@ impl Ranges {
         RangesIter { bytes: bytes.get(pos + 1..).unwrap_or(&[]), raw, mm: 0, left: self.len }
     }
 
+    /// No range is NaN or infinite. Whole millimetres are finite whatever their value (at most
+    /// 2⁶³ mm), so only raw `f32`s are looked at: a bundle of millimetres is checked without
+    /// decoding its millions of beams.
+    pub fn all_finite(&self) -> bool {
+        let raw = self.iter().raw;
+        !raw || self.iter().all(f32::is_finite)
+    }
+
     pub fn to_vec(&self) -> Vec<f32> {
         self.iter().collect()
     }
@@ -301,6 +309,29 @@ mod tests {
             let second = first.as_ref().and_then(|_| Ranges::parse(&bad, &mut p));
             assert!(first.is_none() || second.is_none(), "{bad:?}");
         }
+    }
+
+    #[test]
+    fn finiteness_is_read_from_raw_values_only() {
+        // Whole millimetres below 4 000 km: the millimetre encoding, finite.
+        let mm = Ranges::new(&[1.234, 0.0, 3e6, 30.0]);
+        assert!(!mm.iter().raw && mm.all_finite());
+        // A bundle's millimetres run up to 2⁶³: still finite when decoded.
+        let mut data = Vec::new();
+        varint::put(2, &mut data);
+        data.push(MILLIMETRES);
+        varint::put(u64::MAX - 1, &mut data); // +(2⁶³ − 1) mm
+        varint::put(1, &mut data); // −1 mm
+        let data = Arc::new(data);
+        let far = Ranges::parse(&data, &mut 0).unwrap();
+        assert!(far.all_finite() && far.iter().all(f32::is_finite));
+        // Raw values: each one is looked at.
+        assert!(Ranges::new(&[0.1234567, 2.0]).all_finite());
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let r = Ranges::new(&[1.0, bad, 2.0]);
+            assert!(r.iter().raw && !r.all_finite());
+        }
+        assert!(Ranges::new(&[]).all_finite());
     }
 
     #[test]

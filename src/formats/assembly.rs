@@ -264,7 +264,7 @@ pub(crate) fn validate_drill(file: &str, d: &Drill) -> Result<(), FormatError> {
             && s.roll_rad.is_finite()
             && s.angle_min_rad.is_finite()
             && s.angle_step_rad.is_finite()
-            && s.ranges_m.iter().all(|r| r.is_finite())
+            && s.ranges_m.all_finite()
             && s.xy.is_none_or(finite2);
         if !node_ok(s.node) || !finite {
             return bad(format!("scan {i} has an unknown node or a non-finite value"));
