@@ -74,6 +74,59 @@ pub fn shown_weights(method: Method, r: &WindowRecord, indoor: bool) -> [(f64, f
     }
 }
 
+/// At most this many points of a curve are drawn: two per pixel column of a plot 600 px wide.
+const MAX_DRAWN: usize = 1200;
+
+/// The runs of consecutive points that are drawn as one column when there are more than
+/// [`MAX_DRAWN`]: `(start, end)` index ranges, in order, covering every point.
+fn columns(n: usize) -> impl Iterator<Item = (usize, usize)> {
+    let runs = if n > MAX_DRAWN { MAX_DRAWN / 2 } else { n };
+    (0..runs).map(move |c| (c * n / runs, (c + 1) * n / runs)).filter(|(a, b)| a < b)
+}
+
+/// A curve as drawn: every point, or, for a longer drill, the lowest and the highest point of
+/// each column in the order they come. The envelope the eye sees is the same, and a frame's
+/// cost stops growing with the drill's length (30 000 windows took 20 ms a frame natively with
+/// every point drawn).
+fn drawn_curve(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    if points.len() <= MAX_DRAWN {
+        return points.to_vec();
+    }
+    let mut out = Vec::with_capacity(MAX_DRAWN);
+    for (a, b) in columns(points.len()) {
+        let run = &points[a..b];
+        let lowest = (0..run.len()).min_by(|&i, &j| run[i][1].total_cmp(&run[j][1])).unwrap_or(0);
+        let highest = (0..run.len()).max_by(|&i, &j| run[i][1].total_cmp(&run[j][1])).unwrap_or(0);
+        let (first, second) = (lowest.min(highest), lowest.max(highest));
+        out.push(run[first]);
+        if second != first {
+            out.push(run[second]);
+        }
+    }
+    out
+}
+
+/// A band as drawn: every point, or each column's lowest `lo` and highest `hi` from its first
+/// time to its last.
+fn drawn_band(times: &[f64], lo: &[f64], hi: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let n = times.len().min(lo.len()).min(hi.len());
+    if n <= MAX_DRAWN {
+        return (times[..n].to_vec(), lo[..n].to_vec(), hi[..n].to_vec());
+    }
+    let (mut t, mut l, mut h) =
+        (Vec::with_capacity(MAX_DRAWN), Vec::with_capacity(MAX_DRAWN), Vec::with_capacity(MAX_DRAWN));
+    for (a, b) in columns(n) {
+        let low = lo[a..b].iter().copied().fold(f64::INFINITY, f64::min);
+        let high = hi[a..b].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        for time in [times[a], times[b - 1]] {
+            t.push(time);
+            l.push(low);
+            h.push(high);
+        }
+    }
+    (t, l, h)
+}
+
 /// The drill's time from the start of its first window to the end of its last. The time plots
 /// span all of it, so that their axis stays put while windows are ingested, and so that a drill
 /// of one window still has a time axis: the auto bounds around a single point at 10²⁰ s have
@@ -133,10 +186,11 @@ fn weight_plot(
                 if method.adaptive() && times.len() > 1 {
                     let lo: Vec<f64> = series.iter().map(|s| s[i].0 - s[i].1).collect();
                     let hi: Vec<f64> = series.iter().map(|s| s[i].0 + s[i].1).collect();
-                    pui.add(FilledArea::new(name, &times, &lo, &hi).fill_color(colour.gamma_multiply(0.25)));
+                    let (t, lo, hi) = drawn_band(&times, &lo, &hi);
+                    pui.add(FilledArea::new(name, &t, &lo, &hi).fill_color(colour.gamma_multiply(0.25)));
                 }
-                let points: PlotPoints<'_> = times.iter().zip(&series).map(|(&t, s)| [t, s[i].0]).collect();
-                pui.line(Line::new(name, points).color(colour).width(1.5));
+                let points: Vec<[f64; 2]> = times.iter().zip(&series).map(|(&t, s)| [t, s[i].0]).collect();
+                pui.line(Line::new(name, PlotPoints::from(drawn_curve(&points))).color(colour).width(1.5));
             }
             pui.add(VLine::new("shown window", now).color(Color32::from_gray(60)).width(1.0));
             pui.response().clicked().then(|| pui.pointer_coordinate()).flatten()
@@ -223,8 +277,9 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
         .show(ui, |pui| {
             for (m, run) in session.runs() {
                 let colour = method_colour(m);
-                let crr: PlotPoints<'_> = run.scores.iter().map(|s| [s.t_s, s.crr]).collect();
-                let path: PlotPoints<'_> = run.scores.iter().map(|s| [s.t_s, s.path_rate]).collect();
+                let crr: Vec<[f64; 2]> = run.scores.iter().map(|s| [s.t_s, s.crr]).collect();
+                let path: Vec<[f64; 2]> = run.scores.iter().map(|s| [s.t_s, s.path_rate]).collect();
+                let (crr, path) = (PlotPoints::from(drawn_curve(&crr)), PlotPoints::from(drawn_curve(&path)));
                 pui.line(Line::new(format!("{m} CRR"), crr).color(colour).width(2.0));
                 pui.line(
                     Line::new(format!("{m} paths"), path).color(colour).width(1.5).style(LineStyle::dashed_loose()),
@@ -259,6 +314,43 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_curves_are_drawn_by_their_envelope() {
+        // Short curves are drawn as they are.
+        let short: Vec<[f64; 2]> = (0..MAX_DRAWN).map(|k| [k as f64, (k % 7) as f64]).collect();
+        assert_eq!(drawn_curve(&short), short);
+        // 30 001 windows: at most MAX_DRAWN points, in time order, every column's lowest and
+        // highest kept, so the extremes of the whole curve are there.
+        let n = 30_001;
+        let y = |k: usize| ((k * 7919) % 1000) as f64 / 1000.0 + if k == 12_345 { 5.0 } else { 0.0 };
+        let long: Vec<[f64; 2]> = (0..n).map(|k| [k as f64 * 0.5, y(k)]).collect();
+        let drawn = drawn_curve(&long);
+        assert!(drawn.len() <= MAX_DRAWN && drawn.len() > MAX_DRAWN / 2, "{}", drawn.len());
+        assert!(drawn.windows(2).all(|w| w[0][0] < w[1][0]));
+        assert!(drawn.iter().all(|p| long.contains(p)));
+        assert!(drawn.contains(&long[12_345]));
+        let lowest = long.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+        assert!(drawn.iter().any(|p| p[1] == lowest));
+        let mut covered = 0;
+        for (a, b) in columns(n) {
+            assert_eq!(a, covered);
+            covered = b;
+            let run = &long[a..b];
+            let max = run.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+            assert!(drawn.iter().any(|p| p[1] == max && p[0] >= run[0][0] && p[0] <= run[run.len() - 1][0]));
+        }
+        assert_eq!(covered, n);
+        // The band: from each column's first time to its last, its lowest lo and highest hi.
+        let times: Vec<f64> = long.iter().map(|p| p[0]).collect();
+        let lo: Vec<f64> = long.iter().map(|p| p[1] - 0.1).collect();
+        let hi: Vec<f64> = long.iter().map(|p| p[1] + 0.1).collect();
+        let (t, l, h) = drawn_band(&times, &lo, &hi);
+        assert_eq!((t.len(), l.len(), h.len()), (MAX_DRAWN, MAX_DRAWN, MAX_DRAWN));
+        assert_eq!((t[0], t[MAX_DRAWN - 1]), (times[0], times[n - 1]));
+        assert!(h.contains(&hi[12_345]));
+        assert!(l.contains(&lo.iter().copied().fold(f64::INFINITY, f64::min)));
+    }
 
     #[test]
     fn time_steps_are_round() {
