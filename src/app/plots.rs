@@ -81,7 +81,10 @@ const MAX_DRAWN: usize = 1200;
 /// [`MAX_DRAWN`]: `(start, end)` index ranges, in order, covering every point.
 fn columns(n: usize) -> impl Iterator<Item = (usize, usize)> {
     let runs = if n > MAX_DRAWN { MAX_DRAWN / 2 } else { n };
-    (0..runs).map(move |c| (c * n / runs, (c + 1) * n / runs)).filter(|(a, b)| a < b)
+    // In u64: c · n passes 2³² on wasm32 beyond 7 million points (the engine holds at most
+    // 2 million windows today).
+    let at = move |c: usize| (c as u64 * n as u64 / runs as u64) as usize;
+    (0..runs).map(move |c| (at(c), at(c + 1))).filter(|(a, b)| a < b)
 }
 
 /// A curve as drawn: every point, or, for a longer drill, the lowest and the highest point of
