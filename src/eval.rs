@@ -10,6 +10,7 @@
 //!   site, so that no figure hides behind a site that is mostly buildings.
 
 use crate::drill::{Drill, Truth};
+use crate::engine::raster::clip_to_box;
 use crate::engine::{
     CellClass, Engine, EngineConfig, EngineError, Estimate, GridSpec, IndoorWeightSet, Method, WeightSet,
 };
@@ -134,24 +135,8 @@ fn samples_near_grid(grid: &GridSpec, a: [f64; 2], b: [f64; 2], steps: usize) ->
     let (margin, extent) = (grid.cell_m, grid.bounds());
     let lo = [extent.min_x - margin, extent.min_y - margin];
     let hi = [extent.max_x + margin, extent.max_y + margin];
-    // The part of the segment inside [lo, hi], as fractions of it (Liang–Barsky).
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for k in 0..2 {
-        let d = b[k] - a[k];
-        if d == 0.0 {
-            if a[k] < lo[k] || a[k] > hi[k] {
-                return 0..0;
-            }
-            continue;
-        }
-        let (u, v) = ((lo[k] - a[k]) / d, (hi[k] - a[k]) / d);
-        t0 = t0.max(u.min(v));
-        t1 = t1.min(u.max(v));
-    }
     // (A NaN coordinate bounds nothing: then the whole segment is sampled.)
-    if t0 > t1 {
-        return 0..0;
-    }
+    let Some((t0, t1)) = clip_to_box(a, b, lo, hi) else { return 0..0 };
     let first = ((t0 * steps as f64).floor() as usize).saturating_sub(1);
     let last = ((t1 * steps as f64).floor() as usize).saturating_add(2).min(steps);
     first..last.max(first)

@@ -6,6 +6,7 @@
 use super::map_view::ScreenFromWorld;
 use crate::drill::{NodeInfo, Scan};
 use crate::engine::likelihood::{Beam, LrsParams};
+use crate::engine::raster::clip_to_box;
 use crate::engine::{Placement, Window};
 use egui::{Color32, Painter, Pos2, Rect, Shape, Stroke, StrokeKind, vec2};
 use serde::{Deserialize, Serialize};
@@ -65,28 +66,17 @@ pub struct OverlayData<'a> {
 const DASH_PX: f32 = 6.0;
 const GAP_PX: f32 = 4.0;
 
-/// The part of the segment a–b inside `rect` (Liang–Barsky), or `None` when no part of it is,
-/// or when an end is not a finite screen point.
+/// The part of the segment a–b inside `rect` ([`clip_to_box`]), or `None` when no part of it
+/// is, or when an end is not a finite screen point.
 fn clip_segment(a: Pos2, b: Pos2, rect: Rect) -> Option<[Pos2; 2]> {
     if !(a.is_finite() && b.is_finite()) {
         return None;
     }
-    let d = b - a;
-    let (mut t0, mut t1) = (0.0_f32, 1.0_f32);
-    // Each side: the segment is inside where p·t ≤ q.
-    for (p, q) in [(-d.x, a.x - rect.min.x), (d.x, rect.max.x - a.x), (-d.y, a.y - rect.min.y), (d.y, rect.max.y - a.y)]
-    {
-        if p == 0.0 {
-            if q < 0.0 {
-                return None;
-            }
-        } else if p < 0.0 {
-            t0 = t0.max(q / p);
-        } else {
-            t1 = t1.min(q / p);
-        }
-    }
-    (t0 <= t1).then(|| [a + d * t0, a + d * t1])
+    let xy = |p: Pos2| [f64::from(p.x), f64::from(p.y)];
+    let (pa, pb) = (xy(a), xy(b));
+    let (t0, t1) = clip_to_box(pa, pb, xy(rect.min), xy(rect.max))?;
+    let at = |t: f64| Pos2::new((pa[0] + t * (pb[0] - pa[0])) as f32, (pa[1] + t * (pb[1] - pa[1])) as f32);
+    Some([at(t0), at(t1)])
 }
 
 /// The dashes of the link a–b that fall in `clip`. Each dash is a shape, so the link is cut to

@@ -8,6 +8,27 @@
 
 use super::grid::GridSpec;
 
+/// The part of the segment a→b inside the box [lo, hi] (Liang–Barsky), as the fractions
+/// (t0, t1) of a→b where it enters and leaves, or `None` when no part of it is inside. A NaN
+/// coordinate bounds nothing along its axis. (The grid walks below clip in cell units with
+/// their own rules at the edges, and keep their own copy.)
+pub fn clip_to_box(a: [f64; 2], b: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for k in 0..2 {
+        let d = b[k] - a[k];
+        if d == 0.0 {
+            if a[k] < lo[k] || a[k] > hi[k] {
+                return None;
+            }
+            continue;
+        }
+        let (u, v) = ((lo[k] - a[k]) / d, (hi[k] - a[k]) / d);
+        t0 = t0.max(u.min(v));
+        t1 = t1.min(u.max(v));
+    }
+    (t0 <= t1).then_some((t0, t1))
+}
+
 /// Continuous cell coordinates of a world point, [`GridSpec::cell_from_world`] bit for bit:
 /// for a power-of-two cell side it multiplies by the (exact) reciprocal instead of dividing.
 #[inline]
