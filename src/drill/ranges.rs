@@ -127,8 +127,8 @@ impl Ranges {
     /// 2⁶³ mm), so only raw `f32`s are looked at: a bundle of millimetres is checked without
     /// decoding its millions of beams.
     pub fn all_finite(&self) -> bool {
-        let raw = self.iter().raw;
-        !raw || self.iter().all(f32::is_finite)
+        let mut ranges = self.iter();
+        !ranges.raw || ranges.all(f32::is_finite)
     }
 
     pub fn to_vec(&self) -> Vec<f32> {
