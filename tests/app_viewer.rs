@@ -433,20 +433,12 @@ proptest! {
     }
 }
 
-/// The example drill's files with `from` replaced by `to` in one of them.
-fn replace(files: &mut [(String, Vec<u8>)], name: &str, from: &str, to: &str) {
-    let f = files.iter_mut().find(|(n, _)| n == name).unwrap();
-    let text = String::from_utf8(f.1.clone()).unwrap();
-    assert!(text.contains(from), "{name} has no {from:?}");
-    f.1 = text.replacen(from, to, 1).into_bytes();
-}
-
 /// A drill of one window of 10²⁰ s: the weights and the scores have a time axis (egui_plot's
 /// bounds around the one point had no width, which it asserts against).
 #[test]
 fn a_drill_of_one_endless_window_is_plotted() {
     let mut files = folders::example();
-    replace(&mut files, "drill.json", "\"window_s\": 1.0", "\"window_s\": 1e20");
+    folders::replace(&mut files, "drill.json", "\"window_s\": 1.0", "\"window_s\": 1e20");
     let mut h = harness([1280.0, 800.0]);
     h.state_mut().push(Command::OpenFiles(files));
     settle(&mut h);
@@ -464,9 +456,9 @@ fn a_drill_of_one_endless_window_is_plotted() {
 #[test]
 fn a_link_to_a_node_far_off_the_site_is_drawn() {
     let mut files = folders::example();
-    replace(&mut files, "drill.json", "\"radio_range_m\": 50.0", "\"radio_range_m\": 1e300");
-    replace(&mut files, "positions.csv", "\n5,n02,8,", "\n5,n02,1e9,");
-    replace(&mut files, "beacons.csv", "5.102,n01,5,n02\n", "");
+    folders::replace(&mut files, "drill.json", "\"radio_range_m\": 50.0", "\"radio_range_m\": 1e300");
+    folders::replace(&mut files, "positions.csv", "\n5,n02,8,", "\n5,n02,1e9,");
+    folders::replace(&mut files, "beacons.csv", "5.102,n01,5,n02\n", "");
     let mut h = harness([1280.0, 800.0]);
     h.state_mut().push(Command::OpenFiles(files));
     settle(&mut h);

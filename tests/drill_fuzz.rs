@@ -47,10 +47,7 @@ fn the_numbers_of_a_file_are_found_and_names_are_left_alone() {
 fn the_drills_that_were_trouble_are_refused_or_scored() {
     let with = |file: &str, from: &str, to: &str| {
         let mut files = example();
-        let f = files.iter_mut().find(|(n, _)| n == file).unwrap();
-        let text = String::from_utf8(f.1.clone()).unwrap();
-        assert!(text.contains(from), "{file} has no {from:?}");
-        f.1 = text.replacen(from, to, 1).into_bytes();
+        folders::replace(&mut files, file, from, to);
         files
     };
     // A position error whose kernel would not fit in memory: refused, naming the key.

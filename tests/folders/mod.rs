@@ -25,3 +25,11 @@ pub fn files_in(dir: &Path) -> Vec<(String, Vec<u8>)> {
 pub fn example() -> Vec<(String, Vec<u8>)> {
     files_in(&repo("sample-logs/example-drill"))
 }
+
+/// Replaces the first `from` in the file `name` of `files` by `to`; the file must hold `from`.
+pub fn replace(files: &mut [(String, Vec<u8>)], name: &str, from: &str, to: &str) {
+    let f = files.iter_mut().find(|(n, _)| n == name).unwrap();
+    let text = String::from_utf8(f.1.clone()).unwrap();
+    assert!(text.contains(from), "{name} has no {from:?}");
+    f.1 = text.replacen(from, to, 1).into_bytes();
+}
