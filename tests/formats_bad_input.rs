@@ -164,6 +164,20 @@ fn truncated_files_are_named_as_truncated() {
     let cut = &text[..text.len() - 6];
     let l = with_manifest("positions.csv", cut).unwrap();
     assert!(l.warnings[0].contains("line 21: the line is cut short (is the file truncated?)"), "{:?}", l.warnings);
+    // Cut in the last of 4 rows: 1 bad row in 4 is over the 10 % that refuses a file, but a
+    // last line without a line end is the log ending (power lost while writing), not damage:
+    // the 3 complete rows load. The same row with its line end is damage, and refused.
+    let short = "t,node,x,y,indoor\n0,n01,1.5,2,0\n1,n02,1.5,2,0\n2,n01,2.5,2,0\n3,n0";
+    let l = with_manifest("positions.csv", short).unwrap();
+    assert_eq!(l.drill.fixes.len(), 3);
+    assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 5")), "{:?}", l.warnings);
+    let e = with_manifest("positions.csv", &format!("{short}\n")).unwrap_err();
+    assert!(e.message.contains("1 of 4 rows are bad"), "{e}");
+    // The same for a CARMEN log of 6 scans and the first 20 characters of a seventh.
+    let log: String = (0..6).map(|i| format!("FLASER 3 1.0 2.0 3.0 {i} 0 0 {i} 0 0 {i}.5 host {i}.5\n")).collect();
+    let l = load(vec![f("walk.log", format!("{log}FLASER 3 1.0 2.0 3.0 6"))]).unwrap();
+    assert_eq!(l.drill.scans.len(), 6);
+    assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 7: FLASER")), "{:?}", l.warnings);
     // A zip missing its end: refused.
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     w.start_file("d/drill.json", zip::write::SimpleFileOptions::default()).unwrap();

@@ -65,6 +65,6 @@ fn nmea_added_to_an_open_drill_becomes_a_new_node() {
     let t: Vec<f64> = l.drill.fixes.iter().map(|f| f.t_s).collect();
     assert_eq!(t, vec![0.0, 4.0, 6.0]);
     assert!(l.warnings.iter().any(|w| w == "gps/n03.nmea: new node \"n03\" added to the drill"), "{:?}", l.warnings);
-    assert!(l.warnings.iter().any(|w| w.contains("skipped 2 sentences without a valid fix")), "{:?}", l.warnings);
+    assert!(l.warnings.iter().any(|w| w.contains("skipped 2 sentences that report no GPS fix")), "{:?}", l.warnings);
     assert_eq!(open.nodes.len(), 2);
 }

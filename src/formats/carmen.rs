@@ -193,7 +193,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                         t0.get_or_insert(s.pose.t_raw);
                         scans.push((l.number, s));
                     }
-                    Err(e) => check.skip(err(e)),
+                    Err(e) => check.skip_line(err(e), l.terminated),
                 }
             }
             "ODOM" => match odom(&tokens) {

@@ -112,12 +112,14 @@ pub(crate) struct RowCheck {
     rows: u64,
     bad: u64,
     first: Vec<FormatError>,
+    /// The file's last line, unterminated and unreadable: the log was cut off mid-line.
+    cut: Option<FormatError>,
 }
 
 impl RowCheck {
     /// `what` names the rows in messages ("rows", "scans", "track points").
     pub fn new(file: &str, what: &'static str) -> RowCheck {
-        RowCheck { file: file.to_string(), what, rows: 0, bad: 0, first: Vec::new() }
+        RowCheck { file: file.to_string(), what, rows: 0, bad: 0, first: Vec::new(), cut: None }
     }
 
     /// Counts one row that was read, good or bad.
@@ -131,6 +133,20 @@ impl RowCheck {
         if self.first.len() < FIRST_PLACES {
             self.first.push(e);
         }
+    }
+
+    /// Records that the row just counted, the file's last line and one without a line end, is
+    /// skipped because of `e`. A logger that loses power stops mid-line: the complete lines
+    /// before it are trusted, so the cut line does not count towards the bad fraction (a log
+    /// of 5 lines would otherwise be refused for it), and the warning says it was cut.
+    pub fn skip_cut_short(&mut self, e: FormatError) {
+        self.rows = self.rows.saturating_sub(1);
+        self.cut = Some(e);
+    }
+
+    /// [`RowCheck::skip`], or [`RowCheck::skip_cut_short`] for a last line without a line end.
+    pub fn skip_line(&mut self, e: FormatError, terminated: bool) {
+        if terminated { self.skip(e) } else { self.skip_cut_short(e) }
     }
 
     pub fn rows(&self) -> u64 {
@@ -162,11 +178,17 @@ impl RowCheck {
     /// Refuses the file when too many rows were bad; otherwise adds one warning that says how
     /// many were skipped and where the first ones are.
     pub fn finish(self, warnings: &mut Vec<String>) -> Result<(), FormatError> {
-        if self.bad == 0 {
-            return Ok(());
-        }
         if let Some(e) = self.too_many() {
             return Err(e);
+        }
+        if let Some(e) = &self.cut {
+            warnings.push(format!(
+                "{}: the last line ends without a line end (is the log cut off?) and was skipped —{}: {}",
+                self.file, e.at, e.message
+            ));
+        }
+        if self.bad == 0 {
+            return Ok(());
         }
         let places: Vec<String> = self.first.iter().map(|e| format!("{}: {}", e.at, e.message)).collect();
         let more = if self.bad as usize > places.len() { ", …" } else { "" };

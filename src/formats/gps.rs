@@ -5,10 +5,13 @@
 //! Both carry absolute UTC, so fixes wait as latitude/longitude in the assembly until the
 //! drill's start and origin are settled. GGA gives only the time of day; its date comes from
 //! the RMC sentences around it (or from the drill's start when a log has no RMC at all), with
-//! a day added when the time of day wraps past midnight. Sentences without a valid fix (GGA
-//! quality 0, RMC status V) are the receiver still searching: skipped, and said so once.
+//! a day added when the time of day wraps past midnight. Sentences without a GPS fix (GGA
+//! quality 0, RMC status V, dead reckoning, a receiver searching that has no time yet) are
+//! skipped and counted in one warning; a last line cut off without its line end is the log
+//! ending, not damage.
 
 use chrono::{Datelike, NaiveDate, NaiveTime, Timelike};
+use nmea::sentences::rmc::RmcStatusOfFix;
 
 use super::assembly::{Assembly, GeoFix, GeoTime};
 use super::error::{At, ErrorKind, FormatError, RowCheck};
@@ -109,15 +112,15 @@ pub(crate) fn read_gpx(file: &InFile, asm: &mut Assembly) -> Result<(), FormatEr
     Ok(())
 }
 
-/// True when the text looks like NMEA 0183: the first content line holds a `$xxGGA`-style
-/// sentence (possibly after a logger's prefix such as Android's `NMEA,`).
+/// True when the text looks like NMEA 0183: the first content line holds a sentence, `$`, an
+/// address of a talker and type (`GPGGA`) or a proprietary one (`PMTK011`, `PSRF150`: loggers
+/// start with their own), then `,` or `*` (possibly after a logger's prefix such as Android's
+/// `NMEA,`).
 pub(crate) fn looks_like_nmea(first_bytes: &[u8]) -> bool {
     match text::first_content_line(first_bytes) {
-        Some((_, Ok(l))) => l.find('$').and_then(|i| l.get(i..)).is_some_and(|s| {
-            let b = s.as_bytes();
-            b.len() > 6
-                && b.get(1..6).is_some_and(|id| id.iter().all(u8::is_ascii_alphanumeric))
-                && b.get(6) == Some(&b',')
+        Some((_, Ok(l))) => l.find('$').and_then(|i| l.get(i + 1..)).is_some_and(|s| {
+            let address = s.bytes().take_while(u8::is_ascii_alphanumeric).count();
+            (5..=10).contains(&address) && matches!(s.as_bytes().get(address), Some(b',' | b'*'))
         }),
         _ => false,
     }
@@ -152,6 +155,46 @@ fn sentence_text(line: &str) -> Option<&str> {
     }
 }
 
+/// Whether the checksum after `*` matches the bytes between `$` and `*`.
+fn checksum_ok(sentence: &str) -> bool {
+    let Some((body, sum)) = sentence.strip_prefix('$').and_then(|s| s.split_once('*')) else { return false };
+    let computed = body.bytes().fold(0u8, |a, b| a ^ b);
+    sum.get(..2).and_then(|h| u8::from_str_radix(h, 16).ok()) == Some(computed)
+}
+
+/// True for an intact GGA or RMC sentence that says there is no fix, in a form the `nmea`
+/// crate refuses: a GGA whose quality field is empty (receivers write `$GPGGA,120000,,,,,,,,,,,,,*xx`
+/// while they search).
+fn says_no_fix(sentence: &str) -> bool {
+    if !checksum_ok(sentence) {
+        return false;
+    }
+    let body = sentence.split('*').next().unwrap_or("");
+    let fields: Vec<&str> = body.split(',').collect();
+    match (sentence.get(3..6), fields.len()) {
+        (Some("GGA"), n) if n > 6 => matches!(fields[6].trim(), "" | "0"),
+        (Some("RMC"), n) if n > 2 => matches!(fields[2].trim(), "" | "V"),
+        _ => false,
+    }
+}
+
+/// What is wrong with a sentence the `nmea` crate refused, in words.
+fn parse_problem(kind: &str, e: &nmea::Error<'_>) -> String {
+    match e {
+        nmea::Error::ChecksumMismatch { calculated, found } => format!(
+            "checksum mismatch: the {kind} sentence says *{found:02X}, its characters give *{calculated:02X} (a damaged line)"
+        ),
+        nmea::Error::ParsingError(_) => {
+            format!("{kind} sentence whose fields cannot be read (a damaged or cut line, or a field out of its format)")
+        }
+        nmea::Error::ASCII | nmea::Error::Utf8Decoding => format!("{kind} sentence with characters that are not ASCII"),
+        nmea::Error::SentenceLength(n) => {
+            format!("{kind} sentence of {n} characters, longer than NMEA 0183 allows (82)")
+        }
+        other => format!("not a valid NMEA 0183 sentence: {other}"),
+    }
+}
+
 /// Adds the GGA/RMC fixes of an NMEA log as the fixes of the node the file is named after.
 pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.as_str();
@@ -160,6 +203,9 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
     }
     let mut check = RowCheck::new(name, "GGA/RMC sentences");
     let mut sentences = Vec::new();
+    // Sentences that report no fix: the receiver still searching (before its first fix it may
+    // not even know the time: u-blox writes `$GPRMC,,V,,,,,,,,,,N*53`).
+    let mut without_fix = 0usize;
     for l in text::lines(&file.bytes) {
         let Ok(t) = l.text else {
             continue;
@@ -171,29 +217,32 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
         }
         check.row();
         let bad = |why: String| FormatError::line(name, l.number, ErrorKind::Corrupt, why);
-        match nmea::parse_str(s) {
-            Ok(nmea::ParseResult::GGA(g)) => match g.fix_time {
-                Some(tod) => sentences.push(Sentence {
-                    line: l.number,
-                    time_of_day_s: time_of_day_s(tod),
-                    day: None,
-                    fix: g.fix_type.filter(|f| f.is_valid()).and(g.latitude.zip(g.longitude)),
-                }),
-                None => check.skip(bad("GGA sentence without a time".to_string())),
-            },
-            Ok(nmea::ParseResult::RMC(r)) => match r.fix_time {
-                Some(tod) => sentences.push(Sentence {
-                    line: l.number,
-                    time_of_day_s: time_of_day_s(tod),
-                    day: r.fix_date.map(day_number),
-                    fix: (r.status_of_fix != nmea::sentences::rmc::RmcStatusOfFix::Invalid)
-                        .then_some(r.lat.zip(r.lon))
-                        .flatten(),
-                }),
-                None => check.skip(bad("RMC sentence without a time".to_string())),
-            },
-            Ok(_) => {}
-            Err(e) => check.skip(bad(format!("not a valid NMEA 0183 sentence: {e}"))),
+        let dated = |tod: Option<NaiveTime>, day: Option<i64>, fix: Option<(f64, f64)>| {
+            tod.map(|tod| Sentence { line: l.number, time_of_day_s: time_of_day_s(tod), day, fix })
+        };
+        let (sentence, valid) = match nmea::parse_str(s) {
+            Ok(nmea::ParseResult::GGA(g)) => {
+                let valid = g.fix_type.is_some_and(|f| f.is_valid());
+                (dated(g.fix_time, None, g.latitude.zip(g.longitude).filter(|_| valid)), valid)
+            }
+            Ok(nmea::ParseResult::RMC(r)) => {
+                // Status A, and a mode (NMEA 2.3 and later) that is a measured fix: not E
+                // (dead reckoning), N, M (typed in) or S (simulated).
+                let valid = r.status_of_fix != RmcStatusOfFix::Invalid
+                    && r.faa_mode.is_none_or(|m| nmea::sentences::FixType::from(m).is_valid());
+                (dated(r.fix_time, r.fix_date.map(day_number), r.lat.zip(r.lon).filter(|_| valid)), valid)
+            }
+            Ok(_) => continue,
+            Err(_) if says_no_fix(s) => (None, false),
+            Err(e) => {
+                check.skip_line(bad(parse_problem(kind, &e)), l.terminated);
+                continue;
+            }
+        };
+        match sentence {
+            Some(s) => sentences.push(s),
+            None if !valid => without_fix += 1,
+            None => check.skip_line(bad(format!("{kind} sentence with a fix but without a time")), l.terminated),
         }
     }
     if check.rows() == 0 {
@@ -207,11 +256,15 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
     if let Some(e) = check.too_many() {
         return Err(e);
     }
-    let days = date_sentences(name, &sentences, asm.drill.config.start_unix_s)?;
+    // A log of searching only has nothing to date.
+    let days = if sentences.is_empty() {
+        Vec::new()
+    } else {
+        date_sentences(name, &sentences, asm.drill.config.start_unix_s)?
+    };
     let node = asm.file_node(name, file.stem(), false)?;
     let mut geo = Vec::new();
     let mut last: Option<(f64, u64)> = None;
-    let mut without_fix = 0usize;
     for (s, day) in sentences.iter().zip(days) {
         let unix_s = day as f64 * DAY_S + s.time_of_day_s;
         let Some((lat, lon)) = s.fix.filter(|&(lat, lon)| wgs84::is_valid(lat, lon)) else {
@@ -249,7 +302,7 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
     check.finish(&mut asm.warnings)?;
     if without_fix > 0 {
         asm.warnings
-            .push(format!("{name}: skipped {without_fix} sentences without a valid fix (the receiver had none yet)"));
+            .push(format!("{name}: skipped {without_fix} sentences that report no GPS fix (a receiver still searching, or dead reckoning)"));
     }
     asm.geo.extend(geo);
     Ok(())
@@ -323,5 +376,82 @@ mod tests {
         assert!(looks_like_nmea(b"# header\n$GPGSV,3,3,12*7F\n"));
         assert!(looks_like_nmea(b"NMEA,$GPGGA,234257.00,3725*63,1699400577561\n"));
         assert!(!looks_like_nmea(b"FLASER 180 1.0\n"));
+    }
+
+    /// An NMEA line with its checksum.
+    fn nmea(body: &str) -> String {
+        format!("${body}*{:02X}\n", body.bytes().fold(0u8, |a, b| a ^ b))
+    }
+
+    /// RMC fixes at 12:00:00 + i s of 2024-03-15, 1.241 m apart eastwards.
+    fn rmc(i: u32) -> String {
+        nmea(&format!("GPRMC,1200{i:02}.00,A,4807.038,N,01131.{:03},E,0.0,0.0,150324,,,A", i))
+    }
+
+    fn load(text: &str) -> Result<crate::formats::Loaded, FormatError> {
+        crate::formats::load_files(vec![("n01.nmea".to_string(), text.as_bytes().to_vec())], &Default::default())
+    }
+
+    #[test]
+    fn a_receiver_searching_without_a_time_is_no_fix() {
+        // A u-blox receiver before its first fix: RMC and GGA without a time, an empty quality
+        // field, then 5 fixes. Nine searching sentences of fourteen are not damage: the 5 fixes
+        // load, and one warning counts the 9.
+        let mut text = String::new();
+        for _ in 0..3 {
+            text += &nmea("GPRMC,,V,,,,,,,,,,N");
+            text += &nmea("GPGGA,,,,,,0,00,99.99,,,,,,");
+            text += &nmea("GPGGA,115959,,,,,,,,,,,,,");
+        }
+        for i in 0..5 {
+            text += &rmc(i);
+        }
+        let l = load(&text).unwrap();
+        assert_eq!(l.drill.fixes.len(), 5);
+        assert!(
+            l.warnings.iter().any(|w| w.contains("skipped 9 sentences that report no GPS fix")),
+            "{:?}",
+            l.warnings
+        );
+    }
+
+    #[test]
+    fn dead_reckoning_and_damage_are_not_fixes() {
+        // Mode E (dead reckoning) in RMC is not a GPS fix: 4 of the 5 remain. A damaged
+        // checksum among 12 sentences is skipped and named as such.
+        let mut text: String = (0..4).map(rmc).collect();
+        text += &nmea("GPRMC,120004.00,A,4807.038,N,01131.004,E,0.0,0.0,150324,,,E");
+        let l = load(&text).unwrap();
+        assert_eq!(l.drill.fixes.len(), 4);
+        let mut text: String = (0..11).map(rmc).collect();
+        text += &rmc(11).replace("*", "*0");
+        let l = load(&text).unwrap();
+        assert_eq!(l.drill.fixes.len(), 11);
+        assert!(l.warnings.iter().any(|w| w.contains("line 12: checksum mismatch")), "{:?}", l.warnings);
+    }
+
+    #[test]
+    fn a_log_cut_off_mid_line_keeps_its_complete_lines() {
+        // Four fixes and the first 30 characters of a fifth, without a line end: 1 bad line in
+        // 5 would be refused (over 10 %), but a cut last line is the log ending, not damage.
+        let mut text: String = (0..4).map(rmc).collect();
+        text += &rmc(4)[..30];
+        let l = load(&text).unwrap();
+        assert_eq!(l.drill.fixes.len(), 4);
+        assert!(l.warnings.iter().any(|w| w.contains("line 5") && w.contains("cut off")), "{:?}", l.warnings);
+        // The same line cut with its line end is damage: refused.
+        let mut text: String = (0..4).map(rmc).collect();
+        text += &rmc(4)[..30];
+        text += "\n";
+        assert!(load(&text).unwrap_err().message.contains("1 of 5 GGA/RMC sentences are bad"));
+    }
+
+    #[test]
+    fn loggers_that_start_with_their_own_sentences_are_nmea() {
+        // MediaTek and SiRF loggers begin with proprietary sentences.
+        assert!(looks_like_nmea(b"$PMTK011,MTKGPS*08\n$GPRMC,1*6E\n"));
+        assert!(looks_like_nmea(b"$PSRF150,1*3E\n"));
+        assert!(!looks_like_nmea(b"$GP,1\n"));
+        assert!(!looks_like_nmea(b"price $12,50\n"));
     }
 }

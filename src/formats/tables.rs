@@ -103,7 +103,7 @@ fn each_row(
             row(layout, l.number, &f)
         };
         if let Err(e) = result {
-            check.skip(e);
+            check.skip_line(e, l.terminated);
         }
     }
     check.finish(warnings)
