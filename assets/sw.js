@@ -3,13 +3,17 @@
 // The build stamps CACHE (crate version and a hash of the built files) and FILES (every file in
 // dist/) into this copy (scripts/stamp-sw.sh, a Trunk post_build hook). A new release is a new
 // sw.js, so the browser installs it, it fills a new cache, and the old caches are deleted: no
-// stale wasm next to a new page.
+// stale wasm next to a new page. The files keep their names from one release to the next
+// (Trunk.toml: filehash = false), so they are fetched past the browser's HTTP cache: a server
+// that sends no Cache-Control could otherwise hand the new cache the old release's wasm.
 const CACHE = "rescuemap-__CACHE_VERSION__";
 const FILES = __PRECACHE_FILES__;
 
 self.addEventListener("install", (event) => {
   event.waitUntil(
-    caches.open(CACHE).then((cache) => cache.addAll(FILES)).then(() => self.skipWaiting())
+    caches.open(CACHE)
+      .then((cache) => cache.addAll(FILES.map((f) => new Request(f, { cache: "reload" }))))
+      .then(() => self.skipWaiting())
   );
 });
 

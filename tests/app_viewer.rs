@@ -292,6 +292,44 @@ fn cancel_goes_back_to_the_previous_drill() {
 }
 
 #[test]
+fn the_first_drill_offers_no_cancel() {
+    // The first drill (the sample, as the page opens) has nothing before it to go back to:
+    // no Cancel while it loads, and a CancelLoad keeps it.
+    let mut h = harness([1280.0, 800.0]);
+    let bundle = rescuemap::formats::bundle::write(&long_walk(20_000));
+    h.input_mut().dropped_files = vec![dropped("long.rmap", bundle)];
+    h.run_steps(4);
+    assert!(h.state().loading());
+    assert!(!h.state().can_cancel());
+    assert!(h.query_by_label("Cancel").is_none());
+    h.state_mut().push(Command::CancelLoad);
+    h.run_steps(2);
+    assert_eq!(h.state().session().unwrap().name, "long walk");
+}
+
+#[test]
+fn file_sets_in_one_frame_are_all_read_and_old_messages_go() {
+    // Two file sets in one frame (a drop and a pick arriving together): the bad one is reported
+    // and the good one opens; neither is lost.
+    let mut h = harness([1280.0, 800.0]);
+    let bad = vec![("positions.csv".to_string(), b"t,node,x,y,indoor\n0,n99,1,2,0\n".to_vec())];
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample-logs/example-drill");
+    let good: Vec<(String, Vec<u8>)> = ["drill.json", "positions.csv", "beacons.csv", "scans.csv", "truth.geojson"]
+        .iter()
+        .map(|n| (n.to_string(), std::fs::read(dir.join(n)).unwrap()))
+        .collect();
+    h.state_mut().push(Command::OpenFiles(bad));
+    h.state_mut().push(Command::OpenFiles(good));
+    settle(&mut h);
+    assert!(h.state().error().is_some_and(|e| e.contains("positions.csv")), "{:?}", h.state().error());
+    assert_eq!(h.state().session().unwrap().drill.nodes.len(), 3);
+    // New files clear that message: it was about the files before.
+    h.input_mut().dropped_files = example_drop();
+    settle(&mut h);
+    assert_eq!(h.state().error(), None);
+}
+
+#[test]
 fn saves_are_the_map_server_pair_png_and_bundle() {
     use rescuemap::app::command::SaveKind;
     use rescuemap::app::save::files_for;

@@ -7,9 +7,13 @@
 use egui::{DroppedFileHandle, HoveredFile};
 use std::sync::mpsc::{Receiver, Sender, channel};
 
-/// Files that arrived together (one drop, one pick), or why they could not be read.
+/// Files that arrived together (one drop, one pick), or why they could not be read; or, first,
+/// that a pick's files are being read.
 #[derive(Debug)]
 pub enum Delivery {
+    /// The files chosen in the file dialog are being read (what the progress bar says until
+    /// they arrive). A dismissed dialog sends nothing.
+    Reading(String),
     Files(Vec<(String, Vec<u8>)>),
     Failed(String),
 }
@@ -18,15 +22,25 @@ pub enum Delivery {
 pub struct Intake {
     tx: Sender<Delivery>,
     rx: Receiver<Delivery>,
-    /// Drops being read and not delivered yet (the picker is not counted: a dismissed file
-    /// dialog never reports back).
+    /// Reads begun (drops, and picks once they said so) and not delivered yet.
     outstanding: usize,
+    /// What the latest read is, for the progress bar.
+    reading: String,
 }
 
 impl Default for Intake {
     fn default() -> Self {
         let (tx, rx) = channel();
-        Intake { tx, rx, outstanding: 0 }
+        Intake { tx, rx, outstanding: 0, reading: String::new() }
+    }
+}
+
+/// "1 file", "3 files", with their size when it is known.
+pub fn files_text(n: usize, bytes: Option<u64>) -> String {
+    let count = if n == 1 { "1 file".to_string() } else { format!("{n} files") };
+    match bytes {
+        Some(b) => format!("{count} ({})", crate::formats::size_text(b)),
+        None => count,
     }
 }
 
@@ -40,10 +54,26 @@ impl Intake {
         self.outstanding > 0
     }
 
-    /// Everything delivered since the last frame.
+    /// What is being read: "2 dropped files", "1 file (95.0 MB)".
+    pub fn reading(&self) -> &str {
+        &self.reading
+    }
+
+    /// Every set of files (or failure) delivered since the last frame, in the order they came.
     pub fn poll(&mut self) -> Vec<Delivery> {
-        let got: Vec<Delivery> = self.rx.try_iter().collect();
-        self.outstanding = self.outstanding.saturating_sub(got.len());
+        let mut got = Vec::new();
+        for d in self.rx.try_iter() {
+            match d {
+                Delivery::Reading(what) => {
+                    self.outstanding += 1;
+                    self.reading = what;
+                }
+                d => {
+                    self.outstanding = self.outstanding.saturating_sub(1);
+                    got.push(d);
+                }
+            }
+        }
         got
     }
 
@@ -53,6 +83,7 @@ impl Intake {
             return;
         }
         self.outstanding += 1;
+        self.reading = format!("{} dropped", files_text(files.len(), None));
         read_dropped(ctx, files, self.tx.clone());
     }
 
@@ -70,6 +101,7 @@ impl Intake {
             Err(e) => Delivery::Failed(format!("{e:#}")),
         };
         self.outstanding += 1;
+        self.reading = path.display().to_string();
         let _ = self.tx.send(delivery);
     }
 }
@@ -104,6 +136,13 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
 #[cfg(target_arch = "wasm32")]
 fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<Delivery>) {
     let ctx = ctx.clone();
+    let names: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
+    let sizes = files.iter().zip(&names).map(|(f, n)| (n.as_str(), f.web_file().map_or(0, |w| w.size() as u64)));
+    if let Err(e) = crate::formats::check_sizes(sizes, &crate::formats::Limits::default()) {
+        let _ = tx.send(Delivery::Failed(format!("{e}: nothing was read")));
+        ctx.request_repaint();
+        return;
+    }
     wasm_bindgen_futures::spawn_local(async move {
         let mut out = Vec::new();
         let mut failed = None;
@@ -166,11 +205,31 @@ pub fn starts_drill(names: &[String]) -> bool {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
     fn hovered(name: &str) -> HoveredFile {
         HoveredFile { path: Some(name.into()), mime: String::new() }
+    }
+
+    #[test]
+    fn a_pick_counts_as_reading_from_its_first_word() {
+        // The picker says it is reading before the bytes arrive: waiting, with its count and
+        // size, until the files come; a drop read at the same time keeps its own count.
+        let mut intake = Intake::default();
+        let tx = intake.sender();
+        tx.send(Delivery::Reading(files_text(2, Some(95_000_000)))).unwrap();
+        assert!(intake.poll().is_empty());
+        assert!(intake.waiting());
+        assert_eq!(intake.reading(), "2 files (95.0 MB)");
+        intake.outstanding += 1; // a drop begun meanwhile
+        tx.send(Delivery::Files(Vec::new())).unwrap();
+        assert_eq!(intake.poll().len(), 1);
+        assert!(intake.waiting());
+        tx.send(Delivery::Failed("x".into())).unwrap();
+        assert_eq!(intake.poll().len(), 1);
+        assert!(!intake.waiting());
     }
 
     #[test]

@@ -161,7 +161,7 @@ fn top_bar_ui(app: &mut ViewerApp, ui: &mut egui::Ui, portrait: bool, commands: 
 fn progress_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
     let loading = app.loading();
     let (text, fraction) = if app.intake.waiting() {
-        ("Reading the dropped files…".to_string(), 0.0)
+        (format!("Reading {}…", app.intake.reading()), 0.0)
     } else if app.busy() && app.session.as_ref().is_none_or(|s| !s.busy()) {
         ("Reading and checking the files…".to_string(), 0.0)
     } else if let Some(s) = app.session.as_ref().filter(|s| s.busy()) {
@@ -184,7 +184,10 @@ fn progress_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Command>) 
     ui.horizontal(|ui| {
         let bar = egui::ProgressBar::new(fraction).text(text).desired_width((ui.available_width() - 120.0).max(120.0));
         ui.add(bar);
-        if loading && ui.button("Cancel").on_hover_text("Stop loading and keep the previous drill").clicked() {
+        if loading
+            && app.can_cancel()
+            && ui.button("Cancel").on_hover_text("Stop loading and go back to the previous drill").clicked()
+        {
             commands.push(Command::CancelLoad);
         }
     });

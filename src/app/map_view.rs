@@ -240,7 +240,11 @@ pub fn map_ui(
         view.center = [view.center[0] - d.x as f64 / s, view.center[1] + d.y as f64 / s];
     }
     if response.hovered() || response.dragged() {
-        let (zoom, scroll, pointer) = ui.input(|i| (i.zoom_delta(), i.smooth_scroll_delta.y, i.pointer.hover_pos()));
+        // A pinch zooms about the point between the fingers, a wheel about the pointer.
+        let (zoom, scroll, pointer) = ui.input(|i| {
+            let about = i.multi_touch().map(|t| t.center_pos).or(i.pointer.hover_pos());
+            (i.zoom_delta(), i.smooth_scroll_delta.y, about)
+        });
         let factor = zoom * (scroll * 0.002).exp();
         if (factor - 1.0).abs() > 1e-4 {
             view.zoom_about(rect, pointer.unwrap_or(rect.center()), factor);

@@ -181,6 +181,8 @@ fn weight_plot(
         .allow_zoom(false)
         .allow_scroll(false)
         .allow_boxed_zoom(false)
+        // Taps only: a finger's swipe across the plot scrolls the panel it is in.
+        .sense(egui::Sense::click())
         .x_axis_formatter(|m, _| super::timeline::format_mmss(m.value))
         .x_grid_spacer(time_grid)
         .show(ui, |pui| {
@@ -273,6 +275,8 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
         .allow_zoom(false)
         .allow_scroll(false)
         .allow_boxed_zoom(false)
+        // Taps only: a finger's swipe across the plot scrolls the panel it is in.
+        .sense(egui::Sense::click())
         .include_y(0.0)
         .include_y(1.0)
         .x_axis_formatter(|m, _| super::timeline::format_mmss(m.value))

@@ -66,7 +66,9 @@ pub struct ViewerApp {
     pub(super) snapshot: Option<(ImageKey, Snapshot)>,
     snapshot_at: Option<Instant>,
     pub(super) intake: Intake,
-    queued: Option<Queued>,
+    /// File sets delivered and not read yet, in the order they came (a drop and a pick in one
+    /// frame are both read).
+    queued: std::collections::VecDeque<Queued>,
     pub(super) error: Option<String>,
     pub(super) warnings: Vec<String>,
     pub(super) status: Option<String>,
@@ -112,7 +114,7 @@ impl ViewerApp {
             snapshot: None,
             snapshot_at: None,
             intake: Intake::default(),
-            queued: None,
+            queued: Default::default(),
             error: None,
             warnings: Vec::new(),
             status: None,
@@ -165,12 +167,19 @@ impl ViewerApp {
 
     /// A new drill is being read or fused for the first time (what Cancel stops).
     pub fn loading(&self) -> bool {
-        self.loading || self.queued.is_some()
+        self.loading || !self.queued.is_empty()
+    }
+
+    /// Whether Cancel has something to go back to: a drill that finished loading before this
+    /// one, or the open drill while new files wait to be read. Cancelling the very first drill
+    /// (the sample, as the page opens) would leave nothing on screen.
+    pub fn can_cancel(&self) -> bool {
+        self.previous.is_some() || (!self.loading && !self.queued.is_empty())
     }
 
     /// Files being read, parsed or ingested.
     pub fn busy(&self) -> bool {
-        self.intake.waiting() || self.queued.is_some() || self.session.as_ref().is_some_and(Session::busy)
+        self.intake.waiting() || !self.queued.is_empty() || self.session.as_ref().is_some_and(Session::busy)
     }
 
     pub fn frame_stats(&self) -> FrameStats {
@@ -215,7 +224,10 @@ impl ViewerApp {
     }
 
     pub(super) fn cancel_load(&mut self) {
-        self.queued = None;
+        if !self.can_cancel() {
+            return;
+        }
+        self.queued.clear();
         if self.loading {
             self.loading = false;
             match self.previous.take() {
@@ -234,19 +246,35 @@ impl ViewerApp {
     }
 
     fn receive(&mut self) {
-        for d in self.intake.poll() {
+        let delivered = self.intake.poll();
+        if !delivered.is_empty() {
+            // New files are a new request: what was said about the last ones is old news.
+            self.clear_messages();
+        }
+        for d in delivered {
             match d {
-                Delivery::Files(files) => self.queued = Some(Queued { files, shown: false }),
+                Delivery::Files(files) => self.queue(files),
                 Delivery::Failed(e) => self.error = Some(e),
+                Delivery::Reading(_) => {}
             }
         }
-        let Some(q) = &mut self.queued else { return };
+        let Some(q) = self.queued.front_mut() else { return };
         if !q.shown {
             q.shown = true;
             return;
         }
-        let Some(q) = self.queued.take() else { return };
+        let Some(q) = self.queued.pop_front() else { return };
         self.parse(q.files);
+    }
+
+    fn queue(&mut self, files: Vec<(String, Vec<u8>)>) {
+        self.queued.push_back(Queued { files, shown: false });
+    }
+
+    /// Forgets the last error and status line (a new drill or new files are on their way).
+    fn clear_messages(&mut self) {
+        self.error = None;
+        self.status = None;
     }
 
     /// Reads the files into a new drill, or into the open one when they only add to it.
@@ -383,6 +411,8 @@ impl ViewerApp {
             s.spacing.icon_width = 22.0;
             s.spacing.icon_width_inner = 12.0;
             s.spacing.slider_rail_height = 8.0;
+            // A panel's edge takes a finger 24 px wide to resize it (egui's 6 px is a mouse's).
+            s.interaction.resize_grab_radius_side = 12.0;
         });
     }
 
@@ -453,9 +483,15 @@ impl ViewerApp {
             Command::SetAddToOpen(on) => self.settings.add_to_open = on,
             Command::OpenPicker => self.open_picker(ctx),
             Command::OpenPath(p) => self.open_path(&p),
-            Command::OpenFiles(files) => self.queued = Some(Queued { files, shown: false }),
+            Command::OpenFiles(files) => {
+                self.clear_messages();
+                self.queue(files);
+            }
             Command::OpenSample => match super::sample_drill() {
-                Some((name, drill)) => self.open_drill(name, drill, Vec::new()),
+                Some((name, drill)) => {
+                    self.clear_messages();
+                    self.open_drill(name, drill, Vec::new());
+                }
                 None => self.error = Some("the embedded sample drill cannot be read".to_string()),
             },
             Command::CancelLoad => self.cancel_load(),

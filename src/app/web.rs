@@ -115,7 +115,24 @@ impl FilePicker {
             let files: Vec<web_sys::File> = (0..list.length()).filter_map(|i| list.get(i)).collect();
             // Let the same file be picked again later.
             target.set_value("");
+            if files.is_empty() {
+                return;
+            }
+            let sizes: Vec<(String, u64)> = files.iter().map(|f| (f.name(), f.size() as u64)).collect();
+            let total = sizes.iter().map(|(_, b)| b).sum();
+            // Too much is refused before a byte is copied into the page's memory.
+            let checked = crate::formats::check_sizes(
+                sizes.iter().map(|(n, b)| (n.as_str(), *b)),
+                &crate::formats::Limits::default(),
+            );
             let (tx, ctx) = (tx.clone(), ctx.clone());
+            if let Err(e) = checked {
+                let _ = tx.send(Delivery::Failed(format!("{e}: nothing was read")));
+                ctx.request_repaint();
+                return;
+            }
+            let _ = tx.send(Delivery::Reading(super::intake::files_text(files.len(), Some(total))));
+            ctx.request_repaint();
             wasm_bindgen_futures::spawn_local(async move {
                 let _ = tx.send(read_files(files).await);
                 ctx.request_repaint();

@@ -26,6 +26,8 @@ mod unpack;
 pub mod wgs84;
 
 pub use error::{At, ErrorKind, FormatError, MAX_BAD_FRACTION};
+pub use unpack::check_sizes;
+pub(crate) use unpack::size_text;
 
 use assembly::{Assembly, NodeMode};
 use unpack::InFile;

@@ -72,6 +72,23 @@ fn too_large(file: &str, what: &str, limits: &Limits) -> FormatError {
     )
 }
 
+/// Refuses files of these (name, size) whose sizes together pass the limit, naming the largest.
+/// The viewer asks before it reads a drop or a pick: a browser would otherwise copy every byte
+/// into the page's memory first.
+pub fn check_sizes<'a>(files: impl IntoIterator<Item = (&'a str, u64)>, limits: &Limits) -> Result<(), FormatError> {
+    let (mut total, mut biggest) = (0u64, ("drop", 0u64));
+    for (name, size) in files {
+        total = total.saturating_add(size);
+        if size > biggest.1 {
+            biggest = (name, size);
+        }
+    }
+    if total > limits.max_total_bytes {
+        return Err(too_large(biggest.0, &format!("the files dropped together are {}:", size_text(total)), limits));
+    }
+    Ok(())
+}
+
 /// Reads at most `budget` bytes of a decompressing reader; more is a [`ErrorKind::TooLarge`].
 /// Returns the bytes and whether the stream ended early (truncated input).
 fn read_bounded(
@@ -98,11 +115,7 @@ pub(crate) fn unpack(
     limits: &Limits,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<InFile>, FormatError> {
-    let total: u64 = files.iter().map(|(_, b)| b.len() as u64).sum();
-    if total > limits.max_total_bytes {
-        let biggest = files.iter().max_by_key(|(_, b)| b.len()).map_or("drop", |(n, _)| n.as_str());
-        return Err(too_large(biggest, &format!("the files dropped together are {}:", size_text(total)), limits));
-    }
+    check_sizes(files.iter().map(|(n, b)| (n.as_str(), b.len() as u64)), limits)?;
     let mut budget = limits.max_total_bytes;
     let mut out = Vec::new();
     // A browser hands over dropped files in no particular order: sort, so that the same drop
