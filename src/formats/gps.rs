@@ -1,8 +1,8 @@
-//! A node's outdoor GPS fixes from `gps/<node>.gpx` (GPX 1.0/1.1 track points, read with the
-//! `gpx` crate) or `gps/<node>.nmea` (NMEA 0183 GGA and RMC sentences, read with the `nmea`
-//! crate). These are the GPS position measurements of the paper's Section III-B.
+//! A node's outdoor GPS fixes from `gps/<node>.nmea` (NMEA 0183 GGA and RMC sentences, read
+//! with the `nmea` crate); its GPX tracks are read in `gpx.rs`. These are the GPS position
+//! measurements of the paper's Section III-B.
 //!
-//! Both carry absolute UTC, so fixes wait as latitude/longitude in the assembly until the
+//! NMEA carries absolute UTC, so fixes wait as latitude/longitude in the assembly until the
 //! drill's start and origin are settled. GGA gives only the time of day; its date comes from
 //! the RMC sentences around it (or from the drill's start when a log has no RMC at all), with
 //! a day added when the time of day wraps past midnight. Sentences without a valid fix (GGA
@@ -11,102 +11,14 @@
 use chrono::{Datelike, NaiveDate, NaiveTime, Timelike};
 
 use super::assembly::{Assembly, GeoFix, GeoTime};
-use super::error::{At, ErrorKind, FormatError, RowCheck};
+use super::error::{ErrorKind, FormatError, RowCheck};
 use super::unpack::InFile;
 use super::{rfc3339, text, wgs84};
-use crate::num::Num;
 
 const DAY_S: f64 = 86_400.0;
 
 fn empty_error(file: &InFile, what: &str) -> FormatError {
     FormatError::file(&file.shown, ErrorKind::Empty, format!("the file is empty: expected {what}"))
-}
-
-/// Places of a GPX error: the XML reader says `row:column message`; other errors have none.
-fn gpx_error(file: &str, e: &gpx::errors::GpxError) -> FormatError {
-    let detail = std::error::Error::source(e).map(|s| s.to_string());
-    let line = detail.as_deref().and_then(|d| d.split(':').next()).and_then(|r| r.trim().parse::<u64>().ok());
-    let text = match &detail {
-        Some(d) => format!("{e}: {d}"),
-        None => e.to_string(),
-    };
-    let kind =
-        if text.to_ascii_lowercase().contains("unexpected end") { ErrorKind::Truncated } else { ErrorKind::Corrupt };
-    let msg = format!("not a readable GPX 1.0/1.1 file: {text}");
-    match line {
-        Some(l) => FormatError::line(file, l, kind, msg),
-        None => FormatError::file(file, kind, msg),
-    }
-}
-
-/// Adds the track points of a GPX file as the fixes of the node the file is named after.
-pub(crate) fn read_gpx(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
-    let name = file.shown.as_str();
-    if file.bytes.iter().all(u8::is_ascii_whitespace) {
-        return Err(empty_error(file, "a GPX document"));
-    }
-    let doc = gpx::read(std::io::Cursor::new(&file.bytes)).map_err(|e| gpx_error(name, &e))?;
-    let points: Vec<&gpx::Waypoint> = doc.tracks.iter().flat_map(|t| &t.segments).flat_map(|s| &s.points).collect();
-    if points.is_empty() {
-        return Err(FormatError::file(name, ErrorKind::Missing, "no track points (<trkpt>): expected a GPX track"));
-    }
-    if points.iter().all(|p| p.time.is_none()) {
-        return Err(FormatError::file(
-            name,
-            ErrorKind::NoTimes,
-            format!(
-                "none of its {} track points has a <time>: a GPS track needs UTC times to be placed on the drill's timeline",
-                points.len()
-            ),
-        ));
-    }
-    let node = asm.file_node(name, file.stem(), false)?;
-    let mut check = RowCheck::new(name, "track points");
-    let mut last: Option<f64> = None;
-    let mut geo = Vec::new();
-    for (i, p) in points.iter().enumerate() {
-        check.row();
-        let at = At::Item(format!("track point {}", i + 1));
-        let Some(time) = p.time else {
-            check.skip(FormatError::new(name, at, ErrorKind::NoTimes, "no <time>"));
-            continue;
-        };
-        let utc = time::OffsetDateTime::from(time);
-        let unix_s = utc.unix_timestamp() as f64 + f64::from(utc.nanosecond()) * 1e-9;
-        let (lon, lat) = (p.point().x(), p.point().y());
-        if !wgs84::is_valid(lat, lon) {
-            check.skip(FormatError::new(
-                name,
-                at,
-                ErrorKind::BadValue,
-                format!("({}, {}) is not a latitude/longitude", Num(lat), Num(lon)),
-            ));
-            continue;
-        }
-        if let Some(prev) = last
-            && unix_s < prev
-        {
-            check.skip(FormatError::new(
-                name,
-                at,
-                ErrorKind::TimeBackwards,
-                format!("time goes backwards: {} after {}", rfc3339::format(unix_s), rfc3339::format(prev)),
-            ));
-            continue;
-        }
-        last = Some(unix_s);
-        geo.push(GeoFix {
-            file: name.to_string(),
-            node,
-            time: GeoTime::Utc(unix_s),
-            lat_deg: lat,
-            lon_deg: lon,
-            indoor: false,
-        });
-    }
-    check.finish(&mut asm.warnings)?;
-    asm.geo.extend(geo);
-    Ok(())
 }
 
 /// True when the text looks like NMEA 0183: the first content line holds a `$xxGGA`-style

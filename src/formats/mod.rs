@@ -17,6 +17,7 @@ mod carmen;
 mod error;
 pub mod folder;
 mod gps;
+mod gpx;
 mod manifest;
 pub mod rfc3339;
 mod tables;
@@ -179,7 +180,7 @@ impl Importer for GpxImporter {
         ends_with_ci(path, ".gpx") || (ends_with_ci(path, ".xml") && first.windows(4).any(|w| w == b"<gpx"))
     }
     fn read(&self, file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
-        gps::read_gpx(file, asm)
+        gpx::read(file, asm)
     }
 }
 
