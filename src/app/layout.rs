@@ -287,8 +287,13 @@ fn map_column_ui(app: &mut ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Comm
     app.hovered = r.hovered_cell;
     if let Some(c) = r.tapped_cell {
         commands.push(Command::Pin(Some(c)));
+        // What was tapped is shown: the Inspector tab in portrait, the details panel in
+        // landscape even if it was hidden.
         if app.settings.tab != InfoTab::Inspector {
             commands.push(Command::SetTab(InfoTab::Inspector));
+        }
+        if !app.settings.show_details {
+            commands.push(Command::ShowDetails(true));
         }
     } else if r.tapped_outside {
         commands.push(Command::Pin(None));
