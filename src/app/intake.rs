@@ -93,10 +93,6 @@ impl Intake {
         let path = std::path::Path::new(path.trim());
         let delivery = match crate::cli::load::read_path_files(path, &crate::formats::Limits::default()) {
             Ok(files) if files.is_empty() => Delivery::Failed(format!("{}: the folder is empty", path.display())),
-            Ok(files) if path.is_dir() => {
-                let dir = path.file_name().map_or_else(|| "drill".to_string(), |n| n.to_string_lossy().into_owned());
-                Delivery::Files(files.into_iter().map(|(n, b)| (format!("{dir}/{n}"), b)).collect())
-            }
             Ok(files) => Delivery::Files(files),
             Err(e) => Delivery::Failed(format!("{e:#}")),
         };
@@ -113,9 +109,8 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
     for f in &files {
         let path = f.path().to_path_buf();
         if path.is_dir() {
-            let dir = path.file_name().map_or_else(|| "drill".to_string(), |n| n.to_string_lossy().into_owned());
             match crate::cli::load::read_path_files(&path, &crate::formats::Limits::default()) {
-                Ok(inner) => out.extend(inner.into_iter().map(|(n, b)| (format!("{dir}/{n}"), b))),
+                Ok(inner) => out.extend(inner),
                 Err(e) => failed = Some(format!("{e:#}")),
             }
             continue;

@@ -53,12 +53,19 @@ fn check_size(total: u64, what: &Path, limits: &Limits) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The in-memory files of a path: a folder's files (named relative to it), or one file (named
-/// by its file name).
+/// The in-memory files of a path: a folder's files (named by the folder and their path in it,
+/// `field-b/gps/n01.nmea`, as a dropped folder is, so that a drill without a name is named
+/// after its folder and messages say which drill), or one file (named by its file name).
 pub fn read_path_files(path: &Path, limits: &Limits) -> anyhow::Result<Vec<(String, Vec<u8>)>> {
     let meta = std::fs::metadata(path).with_context(|| format!("cannot open {}", path.display()))?;
     let listed = if meta.is_dir() {
-        files_under(path)?
+        // `.` and `..` have no name of their own: the folder's real one.
+        let folder = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .or_else(|| path.canonicalize().ok()?.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .unwrap_or_else(|| "drill".to_string());
+        files_under(path)?.into_iter().map(|(n, p)| (format!("{folder}/{n}"), p)).collect()
     } else {
         let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
         vec![(name, path.to_path_buf())]
@@ -98,6 +105,20 @@ mod tests {
             // 910 FLASER lines in the Intel log (SOURCES.md, and `zcat | grep -c ^FLASER`).
             assert_eq!(read_drill_path(&intel, &Limits::default()).unwrap().drill.scans.len(), 910);
         }
+    }
+
+    #[test]
+    fn a_folder_without_a_name_is_named_after_it() {
+        // drill.json without "name": the drill takes the folder's (docs/formats.md), also when
+        // the folder is given as `.`.
+        let dir = std::env::temp_dir().join(format!("rescuemap-unnamed-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("drill.json"), r#"{"format":"rescuemap-drill/1","nodes":[{"id":"n01"}]}"#).unwrap();
+        std::fs::write(dir.join("positions.csv"), "t,node,x,y,indoor\n0,n01,1,2,0\n").unwrap();
+        let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+        assert_eq!(read_drill_path(&dir, &Limits::default()).unwrap().drill.config.name, name);
+        assert_eq!(read_drill_path(&dir.join("."), &Limits::default()).unwrap().drill.config.name, name);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
