@@ -50,7 +50,10 @@ fn xml_error(file: &str, e: &xml::reader::Error, token_at: TextPosition) -> Form
         XmlErrorKind::Syntax(m) if m.to_ascii_lowercase().contains("unexpected end") => {
             (ErrorKind::Truncated, m.to_string())
         }
-        XmlErrorKind::Syntax(m) => (ErrorKind::Corrupt, m.to_string()),
+        // The XML reader quotes the offending character, which may be a NUL or another control.
+        XmlErrorKind::Syntax(m) => {
+            (ErrorKind::Corrupt, m.chars().map(|c| if c.is_control() { '·' } else { c }).collect())
+        }
         XmlErrorKind::Utf8(_) => (ErrorKind::Corrupt, "bytes that are not UTF-8".to_string()),
         XmlErrorKind::Io(io) => (ErrorKind::Corrupt, io.to_string()),
     };
@@ -386,6 +389,7 @@ mod tests {
         let t5 = b"2024-03-15T12:00:05Z";
         for (what, bytes, kind) in [
             ("NUL", point(b"47.99", b"a\0b", t5), ErrorKind::Corrupt),
+            ("NUL after <", point(b"47.99", b"a<\0", t5), ErrorKind::Corrupt),
             ("0xFF", point(b"47.99", b"a\xFFb", t5), ErrorKind::Corrupt),
             ("broken attribute", point(b"47.99 lon=\"7.84", b"a", t5), ErrorKind::Corrupt),
             ("lat 95", point(b"95.0", b"a", t5), ErrorKind::BadValue),
@@ -394,6 +398,8 @@ mod tests {
         ] {
             let e = read_bytes(with_second_point(&bytes)).unwrap_err();
             assert_eq!((e.kind, &e.at), (kind, &At::Line(4)), "{what}: {e}");
+            // The message is shown in a banner: no raw control characters in it.
+            assert!(!e.message.chars().any(char::is_control), "{what}: {e:?}");
         }
     }
 
