@@ -158,6 +158,23 @@ fn text_where_a_number_belongs() {
 }
 
 #[test]
+fn a_stray_time_far_from_the_rest_is_warned_about() {
+    // 20 fixes at t = 0..19 s and one at t = 1 999 999 s (a clock 23 days off): the drill is
+    // read, with a warning that names the gap and the 1 999 980 empty windows it costs.
+    let mut rows = positions_rows();
+    rows.push("1999999,n01,1.5,2,0".to_string());
+    let l = with_manifest("positions.csv", &format!("t,node,x,y,indoor\n{}\n", rows.join("\n"))).unwrap();
+    let w = l.warnings.iter().find(|w| w.contains("nothing was logged")).expect("a warning about the gap");
+    assert!(w.contains("from t = 19 s to t = 1999999 s (23.1 days") && w.contains("1999980 windows"), "{w}");
+    assert!(w.starts_with("drill: "), "{w}");
+    // An hour's pause in a drill of three hours is not most of it: no warning.
+    let mut rows = positions_rows();
+    rows.extend((3620..=10800).step_by(60).map(|t| format!("{t},n01,1.5,2,0")));
+    let l = with_manifest("positions.csv", &format!("t,node,x,y,indoor\n{}\n", rows.join("\n"))).unwrap();
+    assert!(!l.warnings.iter().any(|w| w.contains("nothing was logged")), "{:?}", l.warnings);
+}
+
+#[test]
 fn truncated_files_are_named_as_truncated() {
     // A CSV cut in its last line: that row is skipped (1 of 20) and the warning says why.
     let text = positions_with(&[]);

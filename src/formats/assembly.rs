@@ -9,6 +9,7 @@
 use super::error::{ErrorKind, FormatError};
 use super::{Loaded, rfc3339, wgs84};
 use crate::drill::{Drill, Frame, NodeId, NodeInfo, PositionFix, Truth};
+use crate::num::Num;
 
 /// Who may add nodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -161,6 +162,9 @@ impl Assembly {
         }
         self.drill.sort();
         validate_drill(file_for_errors, &self.drill)?;
+        if let Some(w) = long_gap_warning(&self.drill) {
+            self.warnings.push(w);
+        }
         Ok(Loaded { drill: self.drill, warnings: self.warnings })
     }
 
@@ -232,6 +236,38 @@ fn finite2(p: [f64; 2]) -> bool {
 /// The invariants the engine relies on: node ids in range, finite times, positions and
 /// angles, a usable configuration. Readers of text formats guarantee these row by row; this
 /// catches a damaged or hand-edited bundle before it reaches the engine.
+/// A stretch of the drill without a single measurement that lasts this long, and more than
+/// half the drill, is worth a warning.
+const LONG_GAP_S: f64 = 3600.0;
+
+/// The warning for the longest stretch without any fix, beacon or scan, when it is long (over
+/// an hour and over half the drill). Its windows are all made, fused and kept like any others
+/// (a stray fix three weeks off makes two million of them, 1.5 GB natively), and such a gap
+/// is more often one log's wrong clock or date than a real pause.
+fn long_gap_warning(d: &Drill) -> Option<String> {
+    let mut t: Vec<f64> = (d.fixes.iter().map(|f| f.t_s))
+        .chain(d.beacons.iter().map(|b| b.t_ms as f64 / 1000.0))
+        .chain(d.scans.iter().map(|s| s.t_s))
+        .filter(|t| t.is_finite())
+        .collect();
+    t.sort_by(f64::total_cmp);
+    let span = t.last()? - t.first()?;
+    let (a, b) = t.windows(2).map(|w| (w[0], w[1])).max_by(|x, y| (x.1 - x.0).total_cmp(&(y.1 - y.0)))?;
+    let gap = b - a;
+    if gap < LONG_GAP_S || gap < 0.5 * span {
+        return None;
+    }
+    let long = if gap >= 86_400.0 { format!("{:.1} days", gap / 86_400.0) } else { format!("{:.1} h", gap / 3600.0) };
+    let windows = (gap / d.config.window_s).floor();
+    let name = if d.config.name.is_empty() { "drill" } else { d.config.name.as_str() };
+    Some(format!(
+        "{name}: nothing was logged from t = {} s to t = {} s ({long}, most of the drill), yet each of its {} windows is fused and kept: is the clock or the date of one log wrong?",
+        Num(a),
+        Num(b),
+        Num(windows)
+    ))
+}
+
 pub(crate) fn validate_drill(file: &str, d: &Drill) -> Result<(), FormatError> {
     let bad = |what: String| Err(FormatError::file(file, ErrorKind::Corrupt, what));
     super::manifest::validate_config(file, &d.config)?;

@@ -290,10 +290,16 @@ fn read_all(files: Vec<(usize, InFile)>, asm: &mut Assembly) -> Result<(), Forma
 fn drop_name(files: &[(String, Vec<u8>)]) -> String {
     match files {
         [(one, _)] => one.clone(),
-        _ => files
-            .first()
-            .and_then(|(n, _)| unpack::clean_path(n).split('/').next().map(str::to_string))
-            .unwrap_or_default(),
+        _ => {
+            // The folder all the files are in (`field-b/drill.json`, `field-b/gps/n01.gpx`);
+            // files picked one by one out of a folder have none.
+            let folder = |n: &str| unpack::clean_path(n).split_once('/').map(|(d, _)| d.to_string());
+            let first = files.first().and_then(|(n, _)| folder(n));
+            match first {
+                Some(d) if files.iter().all(|(n, _)| folder(n).as_deref() == Some(d.as_str())) => d,
+                _ => "drill".to_string(),
+            }
+        }
     }
 }
 
