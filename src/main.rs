@@ -64,8 +64,9 @@ mod native {
             #[arg(long, default_value = "adaptive", value_parser = parse_method)]
             method: Method,
             /// Map at this time (seconds from the start); default the end.
-            #[arg(long)]
+            #[arg(long, allow_hyphen_values = true)]
             until: Option<f64>,
+            /// File name prefix: DIR/site writes DIR/site.pgm, site.yaml and site.png.
             #[arg(long)]
             map_out: PathBuf,
             /// Also print the final weights and the weights of every window as JSON.
@@ -83,7 +84,7 @@ mod native {
             #[arg(long)]
             json: bool,
             /// Seconds between scores.
-            #[arg(long, default_value_t = 50.0)]
+            #[arg(long, default_value_t = 50.0, allow_hyphen_values = true)]
             every: f64,
             #[arg(long, default_value = "adaptive,empirical,previous,logodds", value_delimiter = ',', value_parser = parse_method)]
             methods: Vec<Method>,
@@ -95,10 +96,11 @@ mod native {
         },
         /// Simulate scenarios over several seeds, evaluate every method, write results.md and charts.
         Report {
+            #[arg(required = true)]
             scenarios: Vec<PathBuf>,
             #[arg(long, default_value = "1,2,3,4,5", value_delimiter = ',')]
             seeds: Vec<u64>,
-            #[arg(long, default_value_t = 50.0)]
+            #[arg(long, default_value_t = 50.0, allow_hyphen_values = true)]
             every: f64,
             /// Override the scenarios' duration (seconds).
             #[arg(long)]
@@ -153,6 +155,9 @@ mod native {
         };
         match result {
             Ok(()) => std::process::ExitCode::SUCCESS,
+            // `rescuemap eval … | head`: the reader has what it wanted; leave as a tool that
+            // SIGPIPE ends would (128 + 13), without a message.
+            Err(e) if rescuemap::cli::is_closed_pipe(&e) => std::process::ExitCode::from(141),
             Err(e) => {
                 eprintln!("error: {e:#}");
                 std::process::ExitCode::FAILURE

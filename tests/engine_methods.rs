@@ -186,3 +186,26 @@ fn search_steps_that_would_stall_the_placement_are_refused_or_bounded() {
     let (engine, windows) = Engine::run(&block.drill, config).unwrap();
     assert_eq!(engine.len(), windows.windows.len());
 }
+
+#[test]
+fn switches_and_counts_are_refused_unless_they_are_one() {
+    // `surface.enabled=yes` once switched anti-aliasing off without a word, and a count of
+    // -5 became 0: each is refused by its key now, and what is meant is kept.
+    let block = block_drill(4, 20.0, Sources::clean(), 2);
+    let mut config = EngineConfig::for_drill(&block.drill, Method::Adaptive).unwrap();
+    for (key, bad) in [
+        ("surface.enabled", "yes"),
+        ("surface.enabled", "True"),
+        ("filter.relative", "on"),
+        ("surface.hits_per_scan", "-5"),
+        ("filter.particles", "2.5"),
+    ] {
+        let err = config.set(key, bad).unwrap_err();
+        assert!(err.contains(key) && err.contains(&format!("{bad:?}")), "{key}={bad}: {err}");
+    }
+    assert!(config.surface.enabled && config.relative_weights);
+    config.set("surface.enabled", "false").unwrap();
+    config.set("filter.particles", "64").unwrap();
+    assert!(!config.surface.enabled);
+    assert_eq!(config.filter.particles, 64);
+}

@@ -59,6 +59,13 @@ pub fn write_folder(drill: &Drill, out: &Path) -> Result<()> {
 
 /// `rescuemap pack DRILL --out FILE`.
 pub fn pack(drill_path: &Path, out: &Path) -> Result<()> {
+    // Readers know a bundle by its name: a bundle written as `x.zip` would not open as one.
+    if !out.extension().is_some_and(|e| e.eq_ignore_ascii_case("rmap")) {
+        bail!(
+            "--out {}: a bundle's name ends in .rmap, which is how the viewer and the readers know it",
+            out.display()
+        );
+    }
     let drill = load(drill_path)?;
     let bytes = formats::bundle::write(&drill);
     std::fs::write(out, &bytes).with_context(|| format!("cannot write {}", out.display()))?;
@@ -103,6 +110,7 @@ pub fn fuse(
     seed: u64,
     params: &[(String, String)],
 ) -> Result<()> {
+    let prefix = map_prefix(prefix)?;
     let drill = load(drill_path)?;
     let mut config = EngineConfig::for_drill(&drill, method)?;
     config.seed = seed;
@@ -111,8 +119,18 @@ pub fn fuse(
     }
     let windows = crate::engine::build_windows(&drill, &config.window)?;
     let dt = config.window.window_s;
+    let end_s = windows.windows.last().map_or(0.0, |w| w.t1_s);
     let n = match until_s {
-        Some(t) if t.is_finite() && t >= 0.0 => ((t / dt).round() as usize).clamp(1, windows.windows.len()),
+        Some(t) if t.is_finite() && t >= 0.0 => {
+            if t > end_s + 0.5 * dt {
+                eprintln!(
+                    "warning: --until {} s is after the drill's end ({} s): the map is the end's",
+                    Num(t),
+                    Num(end_s)
+                );
+            }
+            ((t / dt).round() as usize).clamp(1, windows.windows.len())
+        }
         Some(t) => bail!("--until must be a time in seconds from the drill start, got {}", Num(t)),
         None => windows.windows.len(),
     };
@@ -126,11 +144,16 @@ pub fn fuse(
     let stem = prefix.file_name().and_then(|s| s.to_str()).context("--map-out needs a file name prefix")?;
     let with_ext = |ext: &str| -> PathBuf { prefix.with_file_name(format!("{stem}.{ext}")) };
     if let Some(parent) = prefix.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)?;
+        std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
     }
-    std::fs::write(with_ext("pgm"), crate::export::map_pgm(map))?;
-    std::fs::write(with_ext("yaml"), crate::export::map_yaml(map, &format!("{stem}.pgm")))?;
-    std::fs::write(with_ext("png"), crate::export::map_png(map))?;
+    for (ext, bytes) in [
+        ("pgm", crate::export::map_pgm(map)),
+        ("yaml", crate::export::map_yaml(map, &format!("{stem}.pgm")).into_bytes()),
+        ("png", crate::export::map_png(map)),
+    ] {
+        let path = with_ext(ext);
+        std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    }
     eprintln!(
         "{} at {:.0} s ({method}): {} × {} cells of {} m, {:.1} % obstacle → {}.{{pgm,yaml,png}}",
         drill.config.name,
@@ -169,9 +192,24 @@ pub fn fuse(
                 })
                 .collect(),
         };
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     }
     Ok(())
+}
+
+/// The prefix `--map-out` names: `DIR/site` for DIR/site.pgm, .yaml and .png (a `site.pgm`
+/// given in full is the same prefix). A folder is refused: `DIR/` would write `DIR.pgm` beside it.
+fn map_prefix(prefix: &Path) -> Result<PathBuf> {
+    let text = prefix.to_string_lossy();
+    if text.ends_with(std::path::MAIN_SEPARATOR) || text.ends_with('/') || prefix.is_dir() {
+        bail!(
+            "--map-out {}: expected a file name prefix such as {}/site (for site.pgm, site.yaml and site.png), not a folder",
+            prefix.display(),
+            text.trim_end_matches(['/', std::path::MAIN_SEPARATOR])
+        );
+    }
+    let known = prefix.extension().is_some_and(|e| ["pgm", "yaml", "png"].iter().any(|k| e.eq_ignore_ascii_case(k)));
+    Ok(if known { prefix.with_extension("") } else { prefix.to_path_buf() })
 }
 
 /// `rescuemap eval DRILL [--json] [--every S] [--methods a,b]`.
@@ -184,12 +222,19 @@ pub fn eval(
     params: &[(String, String)],
 ) -> Result<()> {
     let drill = load(drill_path)?;
-    let report = crate::eval::evaluate(&drill, methods, every_s, seed, params)?;
+    // A method named twice is scored once.
+    let mut unique: Vec<Method> = Vec::with_capacity(methods.len());
+    for m in methods {
+        if !unique.contains(m) {
+            unique.push(*m);
+        }
+    }
+    let report = crate::eval::evaluate(&drill, &unique, every_s, seed, params)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "{}: {} cells, {} paths; all-obstacle map CRR {:.1} %",
         report.drill,
         report.cells,
@@ -197,32 +242,37 @@ pub fn eval(
         100.0 * report.all_obstacle_crr
     );
     let times: Vec<f64> = report.methods.first().map(|m| m.points.iter().map(|p| p.t_s).collect()).unwrap_or_default();
-    print!("{:>10}", "t (s)");
+    out!("{:>10}", "t (s)");
     for m in &report.methods {
-        print!(" {:>18}", format!("{} CRR / path", m.method));
+        out!(" {:>18}", format!("{} CRR / path", m.method));
     }
-    println!();
+    outln!();
     for (i, t) in times.iter().enumerate() {
-        print!("{:>10}", format!("{:.0}", Num(*t)));
+        out!("{:>10}", format!("{:.0}", Num(*t)));
         for m in &report.methods {
             match m.points.get(i) {
-                Some(p) => print!(" {:>11.1} % {:>4.0} %", 100.0 * p.crr, 100.0 * p.path_recognition),
-                None => print!(" {:>18}", "-"),
+                Some(p) => out!(" {:>11.1} % {:>4.0} %", 100.0 * p.crr, 100.0 * p.path_recognition),
+                None => out!(" {:>18}", "-"),
             }
         }
-        println!();
+        outln!();
     }
     for m in &report.methods {
         let w = m.final_weights;
-        print!(
+        out!(
             "{:>10}: w_p:o {:.3} w_p:m {:.3} w_c:o {:.3} w_c:m {:.3} α {:.3} (on raw layers)",
-            m.method, w.w_po, w.w_pm, w.w_co, w.w_cm, w.alpha
+            m.method,
+            w.w_po,
+            w.w_pm,
+            w.w_co,
+            w.w_cm,
+            w.alpha
         );
         if m.method.adaptive() {
             let e = m.final_outdoor.map;
-            print!("; normalised {:.2} {:.2} {:.2} {:.2} α {:.3}", e[0], e[1], e[2], e[3], e[4]);
+            out!("; normalised {:.2} {:.2} {:.2} {:.2} α {:.3}", e[0], e[1], e[2], e[3], e[4]);
         }
-        println!();
+        outln!();
     }
     Ok(())
 }
@@ -232,20 +282,46 @@ pub fn info(drill_path: &Path) -> Result<()> {
     let d = load(drill_path)?;
     let lrs = d.nodes.iter().filter(|n| n.lrs).count();
     let b = d.bounds();
-    println!("name       {}", d.config.name);
-    println!("nodes      {} ({} with LRS)", d.nodes.len(), lrs);
-    println!("duration   {:.1} s in windows of {} s", d.duration_s(), d.config.window_s);
-    println!("bounds     x {:.1}..{:.1}, y {:.1}..{:.1} m", b.min_x, b.max_x, b.min_y, b.max_y);
-    println!("fixes      {} ({} without a position)", d.fixes.len(), d.fixes.iter().filter(|f| f.xy.is_none()).count());
-    println!("beacons    {} events", d.beacons.len());
-    println!("scans      {} ({} beams)", d.scans.len(), d.scans.iter().map(|s| s.ranges_m.len()).sum::<usize>());
-    println!(
+    outln!("name       {}", d.config.name);
+    outln!("nodes      {} ({} with LRS)", d.nodes.len(), lrs);
+    outln!("duration   {:.1} s in windows of {} s", d.duration_s(), d.config.window_s);
+    outln!("bounds     x {:.1}..{:.1}, y {:.1}..{:.1} m", b.min_x, b.max_x, b.min_y, b.max_y);
+    outln!("fixes      {} ({} without a position)", d.fixes.len(), d.fixes.iter().filter(|f| f.xy.is_none()).count());
+    outln!("beacons    {} events", d.beacons.len());
+    outln!("scans      {} ({} beams)", d.scans.len(), d.scans.iter().map(|s| s.ranges_m.len()).sum::<usize>());
+    outln!(
         "truth      {}",
         d.truth.as_ref().map_or("none".to_string(), |t| format!(
-            "{} obstacles, {} paths",
-            t.obstacles.len(),
-            t.paths.len()
+            "{}, {}",
+            counted(t.obstacles.len(), "obstacle"),
+            counted(t.paths.len(), "path")
         ))
     );
     Ok(())
+}
+
+/// "1 path", "2 paths".
+pub fn counted(n: usize, what: &str) -> String {
+    if n == 1 { format!("1 {what}") } else { format!("{n} {what}s") }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn map_out_is_a_prefix_not_a_folder() {
+        // `out/site` and `out/site.pgm` both write out/site.{pgm,yaml,png}; `out/` and an
+        // existing folder would have written out.pgm beside the folder, and are refused.
+        assert_eq!(map_prefix(Path::new("out/site")).unwrap(), PathBuf::from("out/site"));
+        assert_eq!(map_prefix(Path::new("out/site.PGM")).unwrap(), PathBuf::from("out/site"));
+        assert_eq!(map_prefix(Path::new("out/site.v2")).unwrap(), PathBuf::from("out/site.v2"));
+        assert!(map_prefix(Path::new("out/")).unwrap_err().to_string().contains("not a folder"));
+        assert!(map_prefix(&std::env::temp_dir()).is_err());
+        assert_eq!(
+            (counted(1, "path"), counted(2, "path"), counted(0, "seed")),
+            ("1 path".into(), "2 paths".into(), "0 seeds".into())
+        );
+    }
 }

@@ -90,11 +90,11 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
     let _ = writeln!(md, "# Results\n");
     let _ = writeln!(
         md,
-        "Every method on the same simulated logs, {} seeds per scenario ({}); mean ± standard deviation over \
+        "Every method on the same simulated logs, {} per scenario ({}); mean ± standard deviation over \
          the seeds. CRR is the cell recognition rate after anti-aliasing, path the path recognition rate \
          (docs/scenarios.md and src/eval.rs define both); \"all obstacle\" is the CRR of the map that calls \
          every cell an obstacle. Produced by:\n",
-        spec.seeds.len(),
+        super::commands::counted(spec.seeds.len(), "seed"),
         seeds.join(", ")
     );
     let names: Vec<String> = spec.scenarios.iter().map(|p| p.display().to_string()).collect();

@@ -94,6 +94,17 @@ impl EngineConfig {
             v if v.is_finite() && v > 0.0 => Ok(v),
             _ => Err(format!("{key}: expected a positive number, got {value:?}")),
         };
+        // Counts and switches are refused unless they are one: `surface.enabled=yes` would
+        // otherwise switch anti-aliasing off without a word.
+        let count = || match num()? {
+            v if (0.0..=1e9).contains(&v) && v.fract() == 0.0 => Ok(v as usize),
+            _ => Err(format!("{key}: expected a whole number of at least 0, got {value:?}")),
+        };
+        let flag = || match value {
+            "true" | "1" => Ok(true),
+            "false" | "0" => Ok(false),
+            _ => Err(format!("{key}: expected true or false, got {value:?}")),
+        };
         let f = &mut self.filter;
         let s = &mut self.surface;
         match key {
@@ -104,7 +115,7 @@ impl EngineConfig {
                     _ => return Err(format!("{key}: expected gaussian or particles, got {value:?}")),
                 }
             }
-            "filter.particles" => f.particles = num()? as usize,
+            "filter.particles" => f.particles = count()?,
             "filter.step_w" => f.step_w = num()?,
             "filter.step_alpha" => f.step_alpha = num()?,
             "filter.alpha_limit" => {
@@ -124,10 +135,10 @@ impl EngineConfig {
             "filter.tau_comm" => f.tau_comm = num()?,
             "filter.items" => f.items = num()?,
             "filter.beam_weight" => f.beam_weight = num()?,
-            "filter.beams_per_scan" => f.beams_per_scan = num()? as usize,
+            "filter.beams_per_scan" => f.beams_per_scan = count()?,
             "filter.d0_m" => f.d0_m = num()?,
-            "filter.hits_per_scan" => f.hits_per_scan = num()? as usize,
-            "filter.links_per_window" => f.links_per_window = num()? as usize,
+            "filter.hits_per_scan" => f.hits_per_scan = count()?,
+            "filter.links_per_window" => f.links_per_window = count()?,
             "filter.prior_kappa" => {
                 let (lo, hi) = weights::PRIOR_KAPPA_RANGE;
                 f.prior_kappa = num()?;
@@ -142,7 +153,7 @@ impl EngineConfig {
                     _ => return Err(format!("{key}: expected density or mean, got {value:?}")),
                 }
             }
-            "filter.relative" => self.relative_weights = value == "true" || value == "1",
+            "filter.relative" => self.relative_weights = flag()?,
             "filter.combine" => {
                 f.combine = match value {
                     "product" => weights::Combine::Product,
@@ -157,16 +168,16 @@ impl EngineConfig {
             "surface.coarse_step_m" => s.coarse_step_m = positive()?,
             "surface.max_turn_rad" => s.max_turn_rad = num()?,
             "surface.coarse_turn_rad" => s.coarse_turn_rad = positive()?,
-            "surface.hits_per_scan" => s.hits_per_scan = num()? as usize,
+            "surface.hits_per_scan" => s.hits_per_scan = count()?,
             "surface.every_windows" => match value.parse::<usize>() {
                 Ok(n) if n >= 1 => s.every_windows = n,
                 _ => return Err(format!("{key}: expected a whole number of at least 1, got {value:?}")),
             },
-            "surface.enabled" => s.enabled = value == "true" || value == "1",
+            "surface.enabled" => s.enabled = flag()?,
             "smooth.half_window_s" => self.window.smooth.half_window_s = num()?,
             "window.max_gap_s" => self.window.max_gap_s = num()?,
             "max_step_m" => self.max_step_m = num()?,
-            "prior_every" => self.prior_every = num()? as usize,
+            "prior_every" => self.prior_every = count()?,
             _ => return Err(format!("unknown parameter {key:?}")),
         }
         self.indoor_filter = FilterParams { particles: self.indoor_filter.particles, ..self.filter };
