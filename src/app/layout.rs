@@ -242,7 +242,7 @@ fn inspector_column_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Co
 fn weights_column_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
     let Some(s) = &app.session else { return };
     let (method, k) = app.shown().map_or((app.settings.method, app.time.window()), |(m, k, _)| (m, k));
-    weights_ui(ui, s, method, k, commands);
+    weights_ui(ui, s, app.generation, method, k, commands);
     ui.separator();
     scores_ui(ui, s, k, commands);
 }

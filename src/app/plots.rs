@@ -157,10 +157,45 @@ fn seek_on_tap(
     }
 }
 
+/// One weight's curve and band as drawn (band empty for methods without a spread).
+#[derive(Clone, Debug, Default)]
+struct DrawnWeight {
+    band: (Vec<f64>, Vec<f64>, Vec<f64>),
+    curve: Vec<[f64; 2]>,
+}
+
+/// What the weight plot drew last, and from what: (drill generation, method, indoor,
+/// windows). A frame while nothing is ingested draws the same again instead of rebuilding the
+/// series of every window, so scrubbing a long drill costs what a short one does.
+type DrawnWeights = ((u64, Method, bool, usize), std::sync::Arc<Vec<DrawnWeight>>);
+
+/// The curves and bands of one weight plot, from every window's record.
+fn drawn_weights(session: &Session, method: Method, records: &[WindowRecord], indoor: bool) -> Vec<DrawnWeight> {
+    let times: Vec<f64> = session.windows.windows.iter().take(records.len()).map(|w| w.t1_s).collect();
+    let entries: &[(&str, usize)] = if indoor { &INDOOR } else { &OUTDOOR };
+    let series: Vec<[(f64, f64); 5]> = records.iter().map(|r| shown_weights(method, r, indoor)).collect();
+    entries
+        .iter()
+        .map(|&(_, i)| {
+            let band = if method.adaptive() && times.len() > 1 {
+                let lo: Vec<f64> = series.iter().map(|s| s[i].0 - s[i].1).collect();
+                let hi: Vec<f64> = series.iter().map(|s| s[i].0 + s[i].1).collect();
+                drawn_band(&times, &lo, &hi)
+            } else {
+                Default::default()
+            };
+            let points: Vec<[f64; 2]> = times.iter().zip(&series).map(|(&t, s)| [t, s[i].0]).collect();
+            DrawnWeight { band, curve: drawn_curve(&points) }
+        })
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
 fn weight_plot(
     ui: &mut egui::Ui,
     id: &str,
     session: &Session,
+    generation: u64,
     method: Method,
     k: usize,
     indoor: bool,
@@ -168,9 +203,18 @@ fn weight_plot(
 ) {
     let Some(run) = session.run(method) else { return };
     let records = run.engine.records();
-    let times: Vec<f64> = session.windows.windows.iter().take(records.len()).map(|w| w.t1_s).collect();
     let entries: &[(&str, usize)] = if indoor { &INDOOR } else { &OUTDOOR };
-    let series: Vec<[(f64, f64); 5]> = records.iter().map(|r| shown_weights(method, r, indoor)).collect();
+    let key = (generation, method, indoor, records.len());
+    let cache_id = egui::Id::unique(("drawn weights", id));
+    let cached = ui.ctx().data(|d| d.get_temp::<DrawnWeights>(cache_id)).filter(|(k, _)| *k == key).map(|(_, d)| d);
+    let drawn = match cached {
+        Some(d) => d,
+        None => {
+            let d = std::sync::Arc::new(drawn_weights(session, method, records, indoor));
+            ui.ctx().data_mut(|m| m.insert_temp::<DrawnWeights>(cache_id, (key, d.clone())));
+            d
+        }
+    };
     let now = session.window(k).map_or(0.0, |w| w.t1_s);
     let (t0, t1) = drill_span(session);
     let response = Plot::new(id)
@@ -186,16 +230,13 @@ fn weight_plot(
         .x_axis_formatter(|m, _| super::timeline::format_mmss(m.value))
         .x_grid_spacer(time_grid)
         .show(ui, |pui| {
-            for (n, &(name, i)) in entries.iter().enumerate() {
+            for (n, (&(name, _), w)) in entries.iter().zip(drawn.iter()).enumerate() {
                 let colour = COLOURS[n.min(COLOURS.len() - 1)];
-                if method.adaptive() && times.len() > 1 {
-                    let lo: Vec<f64> = series.iter().map(|s| s[i].0 - s[i].1).collect();
-                    let hi: Vec<f64> = series.iter().map(|s| s[i].0 + s[i].1).collect();
-                    let (t, lo, hi) = drawn_band(&times, &lo, &hi);
-                    pui.add(FilledArea::new(name, &t, &lo, &hi).fill_color(colour.gamma_multiply(0.25)));
+                let (t, lo, hi) = &w.band;
+                if !t.is_empty() {
+                    pui.add(FilledArea::new(name, t, lo, hi).fill_color(colour.gamma_multiply(0.25)));
                 }
-                let points: Vec<[f64; 2]> = times.iter().zip(&series).map(|(&t, s)| [t, s[i].0]).collect();
-                pui.line(Line::new(name, PlotPoints::from(drawn_curve(&points))).color(colour).width(1.5));
+                pui.line(Line::new(name, PlotPoints::from(w.curve.clone())).color(colour).width(1.5));
             }
             pui.add(VLine::new("shown window", now).color(Color32::from_gray(60)).width(1.0));
             pui.response().clicked().then(|| pui.pointer_coordinate()).flatten()
@@ -228,7 +269,17 @@ fn key_ui(ui: &mut egui::Ui, keys: &[(String, Color32, bool)]) {
 }
 
 /// The weights of `method` at window `k` as numbers, then their plots.
-pub fn weights_ui(ui: &mut egui::Ui, session: &Session, method: Method, k: usize, commands: &mut Vec<Command>) {
+///
+/// `generation` names the drill on screen (it changes whenever another is opened), so that
+/// what was drawn for one drill is never shown for the next.
+pub fn weights_ui(
+    ui: &mut egui::Ui,
+    session: &Session,
+    generation: u64,
+    method: Method,
+    k: usize,
+    commands: &mut Vec<Command>,
+) {
     let Some(record) = session.run(method).and_then(|r| r.engine.records().get(k)) else {
         ui.label(format!("{method}: window {} not computed yet", k + 1));
         return;
@@ -253,9 +304,9 @@ pub fn weights_ui(ui: &mut egui::Ui, session: &Session, method: Method, k: usize
         });
     }
     ui.label("Outdoor W^k (Eq. 5)");
-    weight_plot(ui, "weights_outdoor", session, method, k, false, commands);
+    weight_plot(ui, "weights_outdoor", session, generation, method, k, false, commands);
     ui.label("Indoor W~^k (Eq. 6)");
-    weight_plot(ui, "weights_indoor", session, method, k, true, commands);
+    weight_plot(ui, "weights_indoor", session, generation, method, k, true, commands);
 }
 
 /// CRR (solid) and path recognition (dashed) of every method scored so far.
@@ -319,8 +370,50 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::drill::{Drill, NodeInfo, PositionFix};
+
+    /// Draws the weights panel of `session` once, and returns what the outdoor plot keeps.
+    fn draw(ctx: &egui::Context, session: &Session, generation: u64) -> DrawnWeights {
+        let mut out = ctx.run_ui(egui::RawInput::default(), |ui| {
+            weights_ui(ui, session, generation, Method::Adaptive, 0, &mut Vec::new());
+        });
+        // No renderer here to take the font atlas.
+        out.textures_delta.clear();
+        ctx.data(|d| d.get_temp::<DrawnWeights>(egui::Id::unique(("drawn weights", "weights_outdoor")))).unwrap()
+    }
+
+    #[test]
+    fn what_a_weight_plot_keeps_follows_the_drill_and_its_windows() {
+        // One node walking for 20 s. After 5 windows the plot keeps 5 points a curve; the same
+        // frame again keeps the very same drawing (not rebuilt); 5 windows more, 10 points;
+        // another drill (a new generation) with as many windows is drawn anew.
+        let fixes = (0..20).map(|t| PositionFix { t_s: t as f64, node: 0, xy: Some([t as f64, 5.0]), indoor: false });
+        let drill = Drill {
+            nodes: vec![NodeInfo { name: "n01".into(), lrs: false }],
+            fixes: fixes.collect(),
+            ..Drill::default()
+        };
+        let mut s = Session::new("walk".into(), drill, vec![], Method::Adaptive).unwrap();
+        let step = |s: &mut Session, n: usize| {
+            for _ in 0..n {
+                let _ = s.step(Method::Adaptive);
+            }
+        };
+        let ctx = egui::Context::default();
+        step(&mut s, 5);
+        let first = draw(&ctx, &s, 1);
+        assert_eq!(first.0, (1, Method::Adaptive, false, 5));
+        assert_eq!(first.1[0].curve.len(), 5);
+        assert!(std::sync::Arc::ptr_eq(&first.1, &draw(&ctx, &s, 1).1));
+        step(&mut s, 5);
+        assert_eq!(draw(&ctx, &s, 1).1[0].curve.len(), 10);
+        let again = draw(&ctx, &s, 2);
+        assert_eq!(again.0, (2, Method::Adaptive, false, 10));
+        assert!(!std::sync::Arc::ptr_eq(&first.1, &again.1));
+    }
 
     #[test]
     fn long_curves_are_drawn_by_their_envelope() {
