@@ -35,6 +35,14 @@ impl Default for Intake {
     }
 }
 
+/// The refusal of files of these (name, size) that together pass the limit, before a byte of
+/// them is read: a browser would otherwise copy them all into the page's memory first.
+pub fn refused_by_size<'a>(sizes: impl IntoIterator<Item = (&'a str, u64)>) -> Option<Delivery> {
+    crate::formats::check_sizes(sizes, &crate::formats::Limits::default())
+        .err()
+        .map(|e| Delivery::Failed(format!("{e}: nothing was read")))
+}
+
 /// "1 file", "3 files", with their size when it is known.
 pub fn files_text(n: usize, bytes: Option<u64>) -> String {
     let count = if n == 1 { "1 file".to_string() } else { format!("{n} files") };
@@ -133,8 +141,8 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
     let ctx = ctx.clone();
     let names: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     let sizes = files.iter().zip(&names).map(|(f, n)| (n.as_str(), f.web_file().map_or(0, |w| w.size() as u64)));
-    if let Err(e) = crate::formats::check_sizes(sizes, &crate::formats::Limits::default()) {
-        let _ = tx.send(Delivery::Failed(format!("{e}: nothing was read")));
+    if let Some(refused) = refused_by_size(sizes) {
+        let _ = tx.send(refused);
         ctx.request_repaint();
         return;
     }

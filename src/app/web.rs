@@ -120,14 +120,9 @@ impl FilePicker {
             }
             let sizes: Vec<(String, u64)> = files.iter().map(|f| (f.name(), f.size() as u64)).collect();
             let total = sizes.iter().map(|(_, b)| b).sum();
-            // Too much is refused before a byte is copied into the page's memory.
-            let checked = crate::formats::check_sizes(
-                sizes.iter().map(|(n, b)| (n.as_str(), *b)),
-                &crate::formats::Limits::default(),
-            );
             let (tx, ctx) = (tx.clone(), ctx.clone());
-            if let Err(e) = checked {
-                let _ = tx.send(Delivery::Failed(format!("{e}: nothing was read")));
+            if let Some(refused) = super::intake::refused_by_size(sizes.iter().map(|(n, b)| (n.as_str(), *b))) {
+                let _ = tx.send(refused);
                 ctx.request_repaint();
                 return;
             }

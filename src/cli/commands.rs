@@ -50,7 +50,7 @@ pub fn write_folder(drill: &Drill, out: &Path) -> Result<()> {
     for (name, bytes) in formats::folder::write(drill) {
         let path = out.join(&name);
         if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)?;
+            std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
         }
         std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
     }

@@ -42,6 +42,13 @@ pub(crate) struct GeoFix {
     pub indoor: bool,
 }
 
+impl GeoFix {
+    /// An outdoor fix from a GPS receiver's own file (GPX or NMEA), at UTC.
+    pub fn gps(file: &str, node: NodeId, unix_s: f64, lat_deg: f64, lon_deg: f64) -> GeoFix {
+        GeoFix { file: file.to_string(), node, time: GeoTime::Utc(unix_s), lat_deg, lon_deg, indoor: false }
+    }
+}
+
 /// Node names to ids (a drill may declare up to 65 536 nodes, so rows do not search a list).
 #[derive(Debug)]
 pub(crate) struct NodeIndex<'a>(std::collections::HashMap<&'a str, NodeId>);
@@ -246,7 +253,7 @@ const LONG_GAP_S: f64 = 3600.0;
 /// is more often one log's wrong clock or date than a real pause.
 fn long_gap_warning(d: &Drill) -> Option<String> {
     let mut t: Vec<f64> = (d.fixes.iter().map(|f| f.t_s))
-        .chain(d.beacons.iter().map(|b| b.t_ms as f64 / 1000.0))
+        .chain(d.beacons.iter().map(|b| b.t_s()))
         .chain(d.scans.iter().map(|s| s.t_s))
         .filter(|t| t.is_finite())
         .collect();

@@ -13,7 +13,7 @@
 use chrono::{Datelike, NaiveDate, NaiveTime, Timelike};
 use nmea::sentences::rmc::RmcStatusOfFix;
 
-use super::assembly::{Assembly, GeoFix, GeoTime};
+use super::assembly::{Assembly, GeoFix};
 use super::error::{ErrorKind, FormatError, RowCheck};
 use super::unpack::InFile;
 use super::{rfc3339, text, wgs84};
@@ -67,11 +67,15 @@ fn sentence_text(line: &str) -> Option<&str> {
     }
 }
 
+/// The NMEA checksum of a sentence's body (the characters between `$` and `*`).
+fn checksum(body: &str) -> u8 {
+    body.bytes().fold(0u8, |a, b| a ^ b)
+}
+
 /// Whether the checksum after `*` matches the bytes between `$` and `*`.
 fn checksum_ok(sentence: &str) -> bool {
     let Some((body, sum)) = sentence.strip_prefix('$').and_then(|s| s.split_once('*')) else { return false };
-    let computed = body.bytes().fold(0u8, |a, b| a ^ b);
-    sum.get(..2).and_then(|h| u8::from_str_radix(h, 16).ok()) == Some(computed)
+    sum.get(..2).and_then(|h| u8::from_str_radix(h, 16).ok()) == Some(checksum(body))
 }
 
 /// True for an intact GGA or RMC sentence that says there is no fix, in a form the `nmea`
@@ -202,14 +206,7 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
             _ => {}
         }
         last = Some((unix_s, s.line));
-        geo.push(GeoFix {
-            file: name.to_string(),
-            node,
-            time: GeoTime::Utc(unix_s),
-            lat_deg: lat,
-            lon_deg: lon,
-            indoor: false,
-        });
+        geo.push(GeoFix::gps(name, node, unix_s, lat, lon));
     }
     check.finish(&mut asm.warnings)?;
     if without_fix > 0 {
@@ -292,7 +289,7 @@ mod tests {
 
     /// An NMEA line with its checksum.
     fn nmea(body: &str) -> String {
-        format!("${body}*{:02X}\n", body.bytes().fold(0u8, |a, b| a ^ b))
+        format!("${body}*{:02X}\n", checksum(body))
     }
 
     /// RMC fixes at 12:00:00 + i s of 2024-03-15, 1.241 m apart eastwards.

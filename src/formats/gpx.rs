@@ -13,7 +13,7 @@
 use xml::common::{Position, TextPosition};
 use xml::reader::{ErrorKind as XmlErrorKind, EventReader, ParserConfig, XmlEvent};
 
-use super::assembly::{Assembly, GeoFix, GeoTime};
+use super::assembly::{Assembly, GeoFix};
 use super::error::{ErrorKind, FormatError, RowCheck};
 use super::unpack::InFile;
 use super::{rfc3339, text, wgs84};
@@ -227,14 +227,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
             continue;
         }
         last = Some(unix_s);
-        geo.push(GeoFix {
-            file: name.to_string(),
-            node,
-            time: GeoTime::Utc(unix_s),
-            lat_deg: lat,
-            lon_deg: lon,
-            indoor: false,
-        });
+        geo.push(GeoFix::gps(name, node, unix_s, lat, lon));
     }
     check.finish(&mut asm.warnings)?;
     if without_time > 0 {
@@ -252,6 +245,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
 mod tests {
     use super::*;
     use crate::drill::Drill;
+    use crate::formats::assembly::GeoTime;
     use crate::formats::assembly::NodeMode;
     use crate::formats::error::At;
 
