@@ -1,7 +1,8 @@
 //! Scoring maps against the ground truth (the paper's Section V-A metrics).
 //!
-//! - Cell recognition rate (CRR): the share of cells inside the bounds whose class (obstacle
-//!   or movable) matches the truth at the cell centre.
+//! - Cell recognition rate (CRR): the share of the cells of the grid covering the bounds whose
+//!   class (obstacle or movable) matches the truth at the cell centre (docs/engine.md, "Scoring
+//!   a map").
 //! - Path recognition rate: the share of truth paths that the map does not obstruct. A path is
 //!   obstructed when, walking along it, one meets a run of obstacle cells longer than
 //!   `max_blocked_m` (2 m by default): shorter runs are the blur of a corner that a responder

@@ -115,7 +115,7 @@ fn every_layer_switches_on() {
         h.run_steps(2);
         assert!(visible(&h), "{} did not switch on", kind.label());
     }
-    // All 13 layers are on, each with a legend (the example drill has a truth).
+    // All 13 layers are on, each with its opacity slider (the example drill has a truth).
     assert!(h.state().settings().layers.iter().all(|l| l.visible));
     assert_eq!(h.get_all_by_role_and_label(Role::Slider, "opacity").count(), LayerKind::ALL.len());
 }
@@ -274,6 +274,9 @@ fn cancel_goes_back_to_the_previous_drill() {
     load_example(&mut h);
     let before = h.state().session().unwrap().drill.clone();
     let bundle = rescuemap::formats::bundle::write(&long_walk(20_000));
+    // Ten steps a frame at most, so that the drill is still loading below however fast the
+    // machine fuses.
+    h.state_mut().limit_steps_per_frame(10);
     h.input_mut().dropped_files = vec![dropped("long.rmap", bundle)];
     for _ in 0..20 {
         h.step();
@@ -281,7 +284,7 @@ fn cancel_goes_back_to_the_previous_drill() {
             break;
         }
     }
-    // 20 000 windows take many 8 ms frames: the new drill is showing and still loading.
+    // 20 000 windows take 2 000 frames: the new drill is showing and still loading.
     assert!(h.state().loading());
     assert_eq!(h.state().session().unwrap().name, "long walk");
     h.get_by_label("Cancel").click();
@@ -296,6 +299,7 @@ fn the_first_drill_offers_no_cancel() {
     // The first drill (the sample, as the page opens) has nothing before it to go back to:
     // no Cancel while it loads, and a CancelLoad keeps it.
     let mut h = harness([1280.0, 800.0]);
+    h.state_mut().limit_steps_per_frame(10);
     let bundle = rescuemap::formats::bundle::write(&long_walk(20_000));
     h.input_mut().dropped_files = vec![dropped("long.rmap", bundle)];
     h.run_steps(4);
@@ -354,19 +358,16 @@ fn saves_are_the_map_server_pair_png_and_bundle() {
 }
 
 /// A real GPS walk (GPX: one node, positions only, no truth) and a real laser log (CARMEN:
-/// one LRS node with its own poses) open on their own. Skipped where ../shared/data/real is
-/// not present.
+/// one LRS node with its own poses) open on their own, read from ../shared/data/real.
 #[test]
 fn real_logs_open_on_their_own() {
     let real = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real");
     for name in ["walk-freiburg.gpx", "intel-corrected.log.gz"] {
         let path = real.join(name);
-        if !path.exists() {
-            eprintln!("skipped: {} is not here", path.display());
-            continue;
-        }
+        let bytes =
+            std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e} (the real logs live there)", path.display()));
         let mut h = harness([1280.0, 800.0]);
-        h.input_mut().dropped_files = vec![dropped(name, std::fs::read(&path).unwrap())];
+        h.input_mut().dropped_files = vec![dropped(name, bytes)];
         settle(&mut h);
         assert_eq!(h.state().error(), None, "{name}");
         let app = h.state();
@@ -459,14 +460,31 @@ proptest! {
             log[0].1 = fuzzing::nmea_checksums(&log[0].1);
         }
         let mut h = harness([1280.0, 800.0]);
-        if add {
+        let before = if add {
             load_example(&mut h);
             h.state_mut().push(Command::SetAddToOpen(true));
             h.step();
-        }
+            h.state().session().map(|s| s.drill.clone())
+        } else {
+            None
+        };
         h.state_mut().push(Command::OpenFiles(log));
         settle(&mut h);
-        prop_assert!(h.state().session().is_some() || h.state().error().is_some());
+        match (h.state().error(), &before) {
+            // Refused while adding: the open drill is still there, unchanged.
+            (Some(_), Some(before)) => prop_assert_eq!(&h.state().session().unwrap().drill, before),
+            // Refused on its own: nothing is open.
+            (Some(_), None) => prop_assert!(h.state().session().is_none()),
+            // Added: the open drill with the log's measurements (for one of its nodes, or a
+            // node of the log's own after them).
+            (None, Some(before)) => {
+                let after = &h.state().session().unwrap().drill;
+                prop_assert!(after.nodes.starts_with(&before.nodes));
+                prop_assert_eq!(&after.config, &before.config);
+                prop_assert!(after.fixes.len() + after.scans.len() > before.fixes.len() + before.scans.len());
+            }
+            (None, None) => prop_assert!(h.state().session().is_some()),
+        }
         show_everything(&mut h);
     }
 }

@@ -73,18 +73,16 @@ async fn a_dropped_drill_is_fused_as_the_engine_fuses_it() {
     assert!(runner.app_mut::<ViewerApp>().unwrap().session().is_none());
 
     drop_files(&c, &EXAMPLE);
-    // 60 windows fuse in about a second; 20 s leaves room for a slow, busy machine.
-    let mut ready = false;
-    for _ in 0..400 {
+    // 60 windows fuse in about a second. No deadline of its own: a hang is the test runner's
+    // timeout (WASM_BINDGEN_TEST_TIMEOUT), however slow the machine.
+    loop {
         sleep_ms(50).await;
         let app = runner.app_mut::<ViewerApp>().unwrap();
         assert_eq!(app.error(), None);
         if app.session().is_some() && !app.busy() {
-            ready = true;
             break;
         }
     }
-    assert!(ready, "the dropped drill was not fused within 20 s");
 
     let app = runner.app_mut::<ViewerApp>().unwrap();
     let session = app.session().unwrap();
@@ -116,8 +114,15 @@ async fn a_dropped_drill_is_fused_as_the_engine_fuses_it() {
 fn the_sample_drill_reads_as_a_bundle() {
     // What the page opens on must read in the browser build too.
     let (name, drill) = rescuemap::app::sample_drill().unwrap();
-    assert!(!name.is_empty());
-    assert!(!drill.nodes.is_empty());
+    assert_eq!(name, "field-b");
+    // field-b's team (docs/scenarios.md): N = 15 of which N_L = 5 scan, ten minutes with a truth.
+    assert_eq!(drill.nodes.len(), 15);
+    assert_eq!(drill.nodes.iter().filter(|n| n.lrs).count(), 5);
+    assert!(drill.truth.is_some());
+    assert!(drill.duration_s() >= 600.0, "{}", drill.duration_s());
+    // One scan a second from each scanning node, each of 1081 beams.
+    assert!(drill.scans.len() >= 5 * 600, "{}", drill.scans.len());
+    assert!(drill.scans.iter().all(|s| s.ranges_m.len() == 1081));
 }
 
 #[wasm_bindgen_test]

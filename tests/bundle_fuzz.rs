@@ -170,8 +170,13 @@ proptest! {
             apply(&mut drill, c);
         }
         let bytes = bundle::write(&drill);
-        if let Ok(loaded) = formats::load_files(vec![("x.rmap".to_string(), bytes)], &Limits::default()) {
-            fuzzing::run_everything(&loaded.drill);
+        match formats::load_files(vec![("x.rmap".to_string(), bytes)], &Limits::default()) {
+            Ok(loaded) => fuzzing::run_everything(&loaded.drill),
+            // A refusal names the bundle and says why.
+            Err(e) => {
+                prop_assert_eq!(e.file.as_str(), "x.rmap");
+                prop_assert!(!e.message.is_empty());
+            }
         }
     }
 }

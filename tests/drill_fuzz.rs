@@ -16,6 +16,7 @@ use folders::example;
 use fuzzing::{change_numbers, number_changes, numbers};
 use proptest::prelude::*;
 use rescuemap::engine::{EngineConfig, Method};
+use rescuemap::eval::evaluate;
 use rescuemap::formats::{self, Limits};
 
 /// Loads the files and, when they load, runs the drill through everything after the readers.
@@ -68,7 +69,18 @@ fn the_drills_that_were_trouble_are_refused_or_scored() {
     .drill;
     let e = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap_err().to_string();
     assert!(e.starts_with("\"gps_sigma_m\" is 1e300: at 1 m cells it may be at most 333.3 m"), "{e}");
-    // A truth path out to x = −10⁹: scored like the part of it on the site.
-    let far = with("truth.geojson", "[41.0,5.0]", "[-1e9,5.0]");
-    run_everything(far);
+    // A truth path out to x = −10⁹: scored like the part of it on the site (the same path
+    // ending two metres beyond the site's edge at x = 0).
+    let score = |end: &str| {
+        let drill = formats::load_files(with("truth.geojson", "[41.0,5.0]", end), &Limits::default()).unwrap().drill;
+        let report = evaluate(&drill, &Method::ALL, 10.0, 1, &[]).unwrap();
+        report
+            .methods
+            .iter()
+            .map(|m| m.points.iter().map(|p| (p.crr, p.path_recognition)).collect())
+            .collect::<Vec<Vec<_>>>()
+    };
+    let (far, near) = (score("[-1e9,5.0]"), score("[-2.0,5.0]"));
+    assert!(far.iter().all(|points| points.len() > 1));
+    assert_eq!(far, near);
 }

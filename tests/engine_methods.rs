@@ -54,8 +54,9 @@ fn a_heard_link_lowers_m_and_an_unheard_one_raises_it_by_p_of_d() {
     assert!(cm > 0.0 && co == 0.0 && m < 0.0, "heard: co {co} cm {cm} m {m}");
     assert_eq!(at(&heard, [15.0, 8.0]).1, 0.0);
     // Unheard links 10 m and 40 m long: p(d) = 0.8 and 0.2. Away from the ends, H_c:o along a
-    // straight link is p(d) times the same kernel sum, so the ratio at the middles is 4
-    // (within 1 %: p(d) is kept in 1/256 steps, 205/256 and 51/256).
+    // straight link is p(d) times nearly the same kernel sum, so the ratio at the middles is
+    // that of p(d), kept in 1/256 steps: 205/51 = 4.020, within 0.5 % (the kernel sums at the
+    // two middles differ by a little: 4.014 measured).
     let short = run(&pair_drill(10.0, false), Method::Empirical, 1);
     let long = run(&pair_drill(40.0, false), Method::Empirical, 1);
     let (co_short, _, m_short) = at(&short, [5.0, 0.0]);
@@ -63,7 +64,8 @@ fn a_heard_link_lowers_m_and_an_unheard_one_raises_it_by_p_of_d() {
     assert!(m_short > 0.0 && m_long > 0.0);
     let ratio = co_short / co_long;
     println!("H_c:o short {co_short:.4} long {co_long:.4} ratio {ratio:.4}");
-    assert!((ratio - 4.0).abs() < 0.04 * 4.0 / 4.0 + 0.04, "ratio {ratio}");
+    let want = 205.0 / 51.0;
+    assert!((ratio - want).abs() < 0.005 * want, "ratio {ratio}, p(d) ratio {want}");
 }
 
 fn lrs_share(e: &Engine) -> f64 {
@@ -94,8 +96,13 @@ fn a_displaced_scan_is_placed_back_within_one_cell() {
     // beacons, which puts its surfaces on the walls (communication layers bleed obstacle into
     // the free space around a building, and a blurred map would move the target).
     let sources = Sources { beacons: false, gps_sigma_m: 0.3, ..Sources::clean() };
-    let block = block_drill(8, 200.0, sources, 5);
-    let engine = run(&block.drill, Method::Adaptive, 5);
+    for seed in [5, 6, 7] {
+        displaced_scans_come_back(&block_drill(8, 200.0, sources, seed), seed);
+    }
+}
+
+fn displaced_scans_come_back(block: &common::BlockDrill, seed: u64) {
+    let engine = run(&block.drill, Method::Adaptive, seed);
     let snap = engine.snapshot(engine.len() - 1).unwrap();
     let field = snap.map.boundary_field();
     let config = engine.config();
@@ -122,9 +129,9 @@ fn a_displaced_scan_is_placed_back_within_one_cell() {
         worst = worst.max(err);
         tried += 1;
     }
-    println!("{tried} scans displaced by 1.78 m: worst placement {worst:.2} m from the truth");
-    assert!(tried >= 10);
-    assert!(worst <= config.grid.cell_m, "worst placement {worst} m away");
+    println!("seed {seed}: {tried} scans displaced by 1.78 m: worst placement {worst:.2} m from the truth");
+    assert!(tried >= 10, "seed {seed}: {tried} scans");
+    assert!(worst <= config.grid.cell_m, "seed {seed}: worst placement {worst} m away");
 }
 
 fn normal_spread(normals: &[normals::HitNormal]) -> f64 {

@@ -141,9 +141,18 @@ fn stanford_nmea_walk_has_walking_speed() {
 #[test]
 fn haicom_nmea_is_mostly_stationary() {
     let l = load("walk-haicom.nmea");
-    // 68 GGA sentences report quality 1; the 5 GGA with quality 0 and the 6 RMC with status V
-    // of the cold start are skipped (counted with awk on the file).
-    assert_eq!(l.drill.fixes.len(), 68);
+    // A fix for each second whose GGA reports a fix (quality 1 and up); the GGA with quality 0
+    // and the RMC with status V of the cold start are skipped. Counted from the text here.
+    let text = std::fs::read_to_string(real("walk-haicom.nmea")).unwrap();
+    let mut seconds: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("$GPGGA,"))
+        .filter(|l| l.split(',').nth(6).and_then(|q| q.parse::<u8>().ok()).is_some_and(|q| q >= 1))
+        .filter_map(|l| l.split(',').nth(1))
+        .collect();
+    seconds.dedup();
+    assert!(seconds.len() > 50, "{}", seconds.len());
+    assert_eq!(l.drill.fixes.len(), seconds.len());
     let (_, med, _) = summary("walk-haicom.nmea", &l);
     // Standing, then walking: the median pace is at most a brisk walk.
     assert!(med < 2.5, "{med}");

@@ -145,7 +145,8 @@ fn the_paper_literal_disc_and_p_of_d_change_few_cells() {
                 if solid { core += 1 } else { fringe += 1 }
             }
         }
-        let share = core as f64 / core_cells.max(1) as f64;
+        assert!(core_cells > 0, "{name}: no cell with evidence");
+        let share = core as f64 / core_cells as f64;
         println!(
             "{name}: {core} of {core_cells} cells with evidence differ ({share:.4}), and {fringe} in the fringe (of {} cells)",
             classes.len()

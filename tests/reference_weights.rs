@@ -18,16 +18,22 @@ fn the_grid_optimum_leans_on_the_trustworthy_source() {
     // communication logs are noise, below ½ when the scans are.
     let grid = weight_grid(0.5, &[0.0]);
     assert_eq!(grid.len(), 165);
-    for (noisy_comm, want_lrs) in [(true, true), (false, false)] {
+    for (seed, noisy_comm, want_lrs) in
+        [2, 3, 4].into_iter().flat_map(|seed| [(seed, true, true), (seed, false, false)])
+    {
         let sources = Sources { comm_noise: noisy_comm, lrs_noise: !noisy_comm, ..Sources::clean() };
-        let drill = block_drill(8, 60.0, sources, 2).drill;
+        let drill = block_drill(8, 60.0, sources, seed).drill;
         let config = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap();
         let windows = build_windows(&drill, &config.window).unwrap().windows;
         let k = windows.len() - 1;
         let search = search_weights(&drill, &config, &windows, k, &grid, ReferenceOptions::like_engine());
         let share = (search.best[0] + search.best[1]) / 4.0;
-        println!("noisy {}: best {:?}, LRS share {share:.3}", if noisy_comm { "comm" } else { "LRS" }, search.best);
-        assert_eq!(share > 0.5, want_lrs, "LRS share {share}");
+        println!(
+            "seed {seed}, noisy {}: best {:?}, LRS share {share:.3}",
+            if noisy_comm { "comm" } else { "LRS" },
+            search.best
+        );
+        assert_eq!(share > 0.5, want_lrs, "seed {seed}: LRS share {share}");
         let (engine, _) = Engine::run(&drill, config.clone()).unwrap();
         let est = engine.records()[k].outdoor.map;
         println!("  filter at the same window: {est:?}, LRS share {:.3}", (est[0] + est[1]) / 4.0);

@@ -99,6 +99,17 @@ fn each_mistake_names_its_field() {
         ),
         ("json: unknown field `speed`", Box::new(|v| v["team"]["speed"] = json!(2))),
         (
+            "json: unknown field `dwell`",
+            Box::new(|v| {
+                v["team"]["mobility"] =
+                    json!({"model": "emergency", "relief": "x14y14", "exploration": 5, "conveyance": 5, "dwell": 10})
+            }),
+        ),
+        (
+            "json: unknown field `relief`",
+            Box::new(|v| v["team"]["mobility"] = json!({"model": "random", "relief": "x14y14"})),
+        ),
+        (
             "json: missing field `team`",
             Box::new(|v| {
                 v.as_object_mut().unwrap().remove("team");

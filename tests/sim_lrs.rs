@@ -91,13 +91,16 @@ fn simulated_scans_read_the_wall_within_the_range_noise() {
 
 #[test]
 fn tilted_scans_read_the_ground_ahead() {
-    // Every scan pitched 20° down: the forward beam meets the ground at h / sin 20° =
-    // 1.2 / 0.342 = 3.509 m along the beam (3.297 m ahead, h / tan 20°), before any wall.
-    let s = wall_scenario(
-        json!({"tilt_probability": 1.0, "tilt_min_deg": 20.0, "tilt_max_deg": 20.0, "range_sigma_m": 0.0}),
-    );
+    // Every scan pitched 20° down from a scanner 1.3 m up: the forward beam meets the ground at
+    // h / sin 20° = 1.3 / 0.342 = 3.801 m along the beam (3.572 m ahead, h / tan 20°), before
+    // any wall.
+    let s = wall_scenario(json!({
+        "tilt_probability": 1.0, "tilt_min_deg": 20.0, "tilt_max_deg": 20.0, "range_sigma_m": 0.0, "height_m": 1.3
+    }));
+    assert_eq!(s.sensors.lrs.height_m, 1.3);
     let d = simulate(&s, 3).unwrap();
-    let want = 1.2 / 20f64.to_radians().sin();
+    let want = s.sensors.lrs.height_m / 20f64.to_radians().sin();
+    assert!(d.scans.len() > 10, "{} scans", d.scans.len());
     for scan in &d.scans {
         assert!((scan.pitch_rad as f64 - 20f64.to_radians()).abs() < 1e-6);
         let forward = scan.ranges_m.to_vec()[540] as f64;

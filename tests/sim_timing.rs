@@ -15,7 +15,7 @@ fn load(name: &str) -> Scenario {
 }
 
 #[test]
-#[ignore]
+#[ignore = "a timing that prints, not a test: run with --ignored --nocapture"]
 fn time_field_b_600_s() {
     for rate_hz in [1.0, 40.0] {
         let mut s = load("field-b");
@@ -36,7 +36,7 @@ fn time_field_b_600_s() {
 }
 
 #[test]
-#[ignore]
+#[ignore = "a timing that prints, not a test: run with --ignored --nocapture"]
 fn time_1000_scans() {
     let s = load("field-b");
     let site = Site::new(&s).unwrap();

@@ -238,18 +238,15 @@ mod tests {
     #[test]
     fn a_drill_without_data_finishes_at_once() {
         let d = Drill { nodes: vec![NodeInfo { name: "n01".into(), lrs: true }], ..Drill::default() };
-        match Session::new("empty".into(), d, vec![], Method::Adaptive) {
-            Ok(mut s) => {
-                // At most the one window at t = 0.
-                assert!(s.total() <= 1, "{} windows", s.total());
-                let mut steps = 0;
-                while s.step(Method::Adaptive) != Work::Idle {
-                    steps += 1;
-                }
-                assert_eq!(steps, s.total());
-                assert!(!s.busy());
-            }
-            Err(e) => assert!(e.starts_with("empty: "), "{e}"),
+        // Without bounds or data the site is a square metre and its margin (Drill::bounds), so it
+        // opens: the one window at t = 0.
+        let mut s = Session::new("empty".into(), d, vec![], Method::Adaptive).unwrap();
+        assert_eq!(s.total(), 1);
+        let mut steps = 0;
+        while s.step(Method::Adaptive) != Work::Idle {
+            steps += 1;
         }
+        assert_eq!(steps, s.total());
+        assert!(!s.busy());
     }
 }

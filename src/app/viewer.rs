@@ -76,6 +76,9 @@ pub struct ViewerApp {
     pub(super) hovered: Option<usize>,
     pub(super) commands: Vec<Command>,
     pub(super) frame: FrameStats,
+    /// At most this many ingest steps a frame, whatever the time budget allows (None: the
+    /// budget alone decides).
+    steps_per_frame: Option<usize>,
     style_done: bool,
     /// Native: the path typed into "Open…", whether that field shows, and the folder saves go to.
     #[cfg(not(target_arch = "wasm32"))]
@@ -122,6 +125,7 @@ impl ViewerApp {
             hovered: None,
             commands: Vec::new(),
             frame: FrameStats::default(),
+            steps_per_frame: None,
             style_done: false,
             #[cfg(not(target_arch = "wasm32"))]
             path_text: String::new(),
@@ -163,6 +167,12 @@ impl ViewerApp {
 
     pub fn status(&self) -> Option<&str> {
         self.status.as_deref()
+    }
+
+    /// Caps each frame's ingest at `steps` steps (at least one), on top of the time budget: for
+    /// tests that need a frame's work not to depend on how fast the machine is.
+    pub fn limit_steps_per_frame(&mut self, steps: usize) {
+        self.steps_per_frame = Some(steps.max(1));
     }
 
     /// A new drill is being read or fused for the first time (what Cancel stops).
@@ -309,7 +319,7 @@ impl ViewerApp {
         let Some(s) = &mut self.session else { return };
         let budget = ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 });
         let start = Instant::now();
-        let mut n = 0;
+        let (mut n, mut steps) = (0, 0);
         // At least one step a frame; then another only if one more like the last fits.
         loop {
             let t = Instant::now();
@@ -318,7 +328,8 @@ impl ViewerApp {
                 Work::Ingested(..) => n += 1,
                 Work::Part(..) => {}
             }
-            if start.elapsed() + t.elapsed() >= budget {
+            steps += 1;
+            if start.elapsed() + t.elapsed() >= budget || self.steps_per_frame.is_some_and(|most| steps >= most) {
                 break;
             }
         }

@@ -100,11 +100,14 @@ mod tests {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let l = read_drill_path(&root.join("sample-logs/example-drill"), &Limits::default()).unwrap();
         assert_eq!(l.drill.nodes.len(), 3);
+        // The real Intel log, read in place: one scan for each of its FLASER lines.
         let intel = root.join("../shared/data/real/intel-corrected.log.gz");
-        if intel.exists() {
-            // 910 FLASER lines in the Intel log (SOURCES.md, and `zcat | grep -c ^FLASER`).
-            assert_eq!(read_drill_path(&intel, &Limits::default()).unwrap().drill.scans.len(), 910);
-        }
+        let mut text = String::new();
+        let file = std::fs::File::open(&intel).unwrap_or_else(|e| panic!("{}: {e}", intel.display()));
+        std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(file), &mut text).unwrap();
+        let flaser = text.lines().filter(|l| l.starts_with("FLASER ")).count();
+        assert!(flaser > 0);
+        assert_eq!(read_drill_path(&intel, &Limits::default()).unwrap().drill.scans.len(), flaser);
     }
 
     #[test]

@@ -92,7 +92,7 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
         md,
         "Every method on the same simulated logs, {} per scenario ({}); mean ± standard deviation over \
          the seeds. CRR is the cell recognition rate after anti-aliasing, path the path recognition rate \
-         (docs/scenarios.md and src/eval.rs define both); \"all obstacle\" is the CRR of the map that calls \
+         (docs/engine.md, \"Scoring a map\", defines both); \"all obstacle\" is the CRR of the map that calls \
          every cell an obstacle. Produced by:\n",
         super::commands::counted(spec.seeds.len(), "seed"),
         seeds.join(", ")
@@ -164,7 +164,10 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
         std::fs::write(charts.join(&chart), rate_chart(&format!("{stem}: CRR over time"), "time (s)", &series, 0.5))?;
         let _ = writeln!(md, "\n![CRR over time, {stem}](results/{chart})\n");
         // Final adaptive weights (normalised, Σw = 4) and the raw ones the map used.
-        let _ = writeln!(md, "Final adaptive weights (normalised; raw in brackets), per seed:\n");
+        let _ = writeln!(
+            md,
+            "Final adaptive weights per seed: the outdoor weights normalised (raw in brackets), α as estimated, the indoor weights normalised:\n"
+        );
         let _ = writeln!(md, "| seed | w_p:o | w_p:m | w_c:o | w_c:m | α | indoor w̃_p:o | w̃_p:m | α̃ |");
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
         for r in &mine {

@@ -301,13 +301,14 @@ mod tests {
         assert_eq!(a.to_vec(), vec![1.0, 2.5, 0.25]);
         assert_eq!(bits(b.iter()), bits([0.1, f32::NAN]));
         assert_eq!(Ranges::parse(&data, &mut pos), None);
-        // Cut short, an unknown mode, a count larger than the bytes.
-        for bad in [&data[..data.len() - 1], &[2, 7, 1, 1][..], &[200, 1, 0, 1][..]] {
-            let bad = Arc::new(bad.to_vec());
-            let mut p = 0;
-            let first = Ranges::parse(&bad, &mut p);
-            let second = first.as_ref().and_then(|_| Ranges::parse(&bad, &mut p));
-            assert!(first.is_none() || second.is_none(), "{bad:?}");
+        // Cut short: the first record still reads, the second does not.
+        let cut = Arc::new(data[..data.len() - 1].to_vec());
+        let mut p = 0;
+        assert_eq!(Ranges::parse(&cut, &mut p).map(|r| r.to_vec()), Some(vec![1.0, 2.5, 0.25]));
+        assert_eq!(Ranges::parse(&cut, &mut p), None);
+        // An unknown mode, a count larger than the bytes: not even one record.
+        for bad in [&[2, 7, 1, 1][..], &[200, 1, 0, 1][..]] {
+            assert_eq!(Ranges::parse(&Arc::new(bad.to_vec()), &mut 0), None, "{bad:?}");
         }
     }
 

@@ -5,7 +5,9 @@
 //!   The paper derives w_c:o from "average likelihood values and the standard deviation of GPS
 //!   errors" without giving the formula; we use w_c:o = ½ · min(1, mean H_c:m / mean H_c:o)
 //!   (½ while either layer is empty): at most half the other weights, as the paper asks, and
-//!   less where failed links outnumber heard ones; α = 0.
+//!   less where failed links outnumber heard ones; α = 0. The ratio is taken from the two
+//!   layers' label totals: they share one kernel, so their sums are the totals times the same
+//!   kernel sum (up to the labels within a kernel's reach of the grid's edge).
 //! - `previous`: the earlier GPS + WiFi method the paper compares with: trajectories and
 //!   communication logs only, no LRS and no indoor PDR, with the empirical weights.
 //! - `logodds`: the standard occupancy-grid update of robotics mapping on the same rays: each

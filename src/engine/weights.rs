@@ -468,17 +468,20 @@ impl Gaussian {
 }
 
 /// The range α is kept in, [−alpha_limit, alpha_max], made a range whatever the parameters hold
-/// (`EngineConfig::set` refuses a negative or non-finite limit): a limit that is not a
-/// non-negative number counts as 0, and an upper end below the lower one (or NaN) as the lower.
+/// (`EngineConfig::set` refuses a negative or non-finite limit): a limit that is not a finite
+/// non-negative number counts as 0, and an upper end below the lower one (or not finite) as the
+/// lower.
 fn alpha_range(params: &FilterParams) -> (f64, f64) {
-    let lo = if params.alpha_limit >= 0.0 { -params.alpha_limit } else { 0.0 };
-    let hi = if params.alpha_max >= lo { params.alpha_max } else { lo };
+    let lo = if params.alpha_limit >= 0.0 && params.alpha_limit.is_finite() { -params.alpha_limit } else { 0.0 };
+    let hi = if params.alpha_max >= lo && params.alpha_max.is_finite() { params.alpha_max } else { lo };
     (lo, hi)
 }
 
-/// The range the prior spreads α over: the middle half of its limit, below `alpha_max`.
+/// The range the prior spreads α over: the middle half of its limit, below `alpha_max`; inside
+/// [`alpha_range`] whatever the parameters hold (a NaN limit gives [0, 0]).
 fn alpha_start(params: &FilterParams) -> (f64, f64) {
-    (-0.5 * params.alpha_limit, params.alpha_max.min(0.5 * params.alpha_limit))
+    let (lo, hi) = alpha_range(params);
+    (0.5 * lo, hi.min(-0.5 * lo))
 }
 
 /// Makes a weight vector feasible: negative weights 0, the rest scaled onto Σw = `weight_sum`,
@@ -489,7 +492,8 @@ fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &Fi
     }
     onto_simplex(&mut x[..n_weights], weight_sum);
     let (lo, hi) = alpha_range(params);
-    x[ALPHA] = x[ALPHA].clamp(lo, hi);
+    // (clamp keeps a NaN: that becomes the α nearest 0.)
+    x[ALPHA] = if x[ALPHA].is_nan() { 0f64.clamp(lo, hi) } else { x[ALPHA].clamp(lo, hi) };
 }
 
 /// Spacing of the sigma points, in standard deviations of the predicted posterior.
@@ -925,11 +929,14 @@ mod tests {
             for kind in [FilterKind::Particles, FilterKind::Gaussian] {
                 let params = FilterParams { alpha_limit: limit, alpha_max: max, kind, ..FilterParams::default() };
                 let mut f = WeightFilter::new(params, 4, 2);
-                for _ in 0..3 {
-                    f.update(&ev);
-                }
                 let (lo, hi) = alpha_range(&params);
                 assert!(lo <= hi, "{limit} {max}");
+                for _ in 0..3 {
+                    // Within rounding: the particles' estimate is a weighted mean of α in range.
+                    let alpha = f.update(&ev).map[ALPHA];
+                    let inside = alpha >= lo - 1e-12 && alpha <= hi + 1e-12;
+                    assert!(inside, "{kind:?} {limit} {max}: α {alpha} outside [{lo}, {hi}]");
+                }
             }
         }
     }

@@ -150,7 +150,7 @@ fn plan_team(s: &Scenario, site: &Site) -> Result<(Vec<Role>, Vec<Kit>), SimErro
     let t = &s.team;
     let n = t.nodes;
     match &t.mobility {
-        Mobility::Random => Ok((vec![Role::Random; n], (0..n).map(|i| Kit { lrs: i < t.lrs_nodes }).collect())),
+        Mobility::Random {} => Ok((vec![Role::Random; n], (0..n).map(|i| Kit { lrs: i < t.lrs_nodes }).collect())),
         Mobility::Emergency { relief, exploration, lrs_on, dwell_s, .. } => {
             let relief_v = s.paths.vertices.iter().position(|v| &v.id == relief).ok_or_else(|| {
                 scenario::field("team.mobility.relief", &format!("no path vertex has the id '{relief}'"))

@@ -143,12 +143,12 @@ fn default_speed_std_mps() -> f64 {
 }
 
 /// The mobility model.
-#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "model", rename_all = "snake_case")]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Mobility {
-    /// Random start on the paths, random choice at each intersection (Section V-A).
-    #[default]
-    Random,
+    /// Random start on the paths, random choice at each intersection (Section V-A). (A struct
+    /// variant without fields, so that a field given with it is refused like any unknown one.)
+    Random {},
     /// Exploration and conveyance nodes around a relief place (Section V-B-5).
     Emergency {
         /// Vertex id of the relief place.
@@ -164,6 +164,12 @@ pub enum Mobility {
         #[serde(default)]
         dwell_s: f64,
     },
+}
+
+impl Default for Mobility {
+    fn default() -> Self {
+        Mobility::Random {}
+    }
 }
 
 /// Which emergency nodes get the N_L scanners first (Fig. 14 compares both).

@@ -29,12 +29,15 @@ pub fn run_everything(drill: &Drill) {
             }
         }
         Err(EvalError::NoTruth) => {
+            // Refusals come with a message, as with a truth.
             for method in Method::ALL {
-                if let Ok(config) = EngineConfig::for_drill(drill, method)
-                    && let Ok((engine, _)) = Engine::run(drill, config)
-                    && !engine.is_empty()
-                {
-                    let _ = engine.snapshot(engine.len() - 1);
+                let run = EngineConfig::for_drill(drill, method).and_then(|config| Engine::run(drill, config));
+                match run {
+                    Ok((engine, _)) if !engine.is_empty() => {
+                        let _ = engine.snapshot(engine.len() - 1);
+                    }
+                    Ok(_) => {}
+                    Err(e) => assert!(!e.to_string().is_empty(), "{method:?} refused the drill without a message"),
                 }
             }
         }
