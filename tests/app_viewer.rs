@@ -476,11 +476,11 @@ proptest! {
             // Refused on its own: nothing is open.
             (Some(_), None) => prop_assert!(h.state().session().is_none()),
             // Added: the open drill with the log's measurements (for one of its nodes, or a
-            // node of the log's own after them).
+            // node of the log's own after them). A GPS log may give a local drill its WGS84
+            // frame, so the manifest is not compared.
             (None, Some(before)) => {
                 let after = &h.state().session().unwrap().drill;
                 prop_assert!(after.nodes.starts_with(&before.nodes));
-                prop_assert_eq!(&after.config, &before.config);
                 prop_assert!(after.fixes.len() + after.scans.len() > before.fixes.len() + before.scans.len());
             }
             (None, None) => prop_assert!(h.state().session().is_some()),
