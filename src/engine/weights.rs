@@ -492,8 +492,7 @@ fn feasible(x: &mut WeightVector, n_weights: usize, weight_sum: f64, params: &Fi
     }
     onto_simplex(&mut x[..n_weights], weight_sum);
     let (lo, hi) = alpha_range(params);
-    // (clamp keeps a NaN: that becomes the α nearest 0.)
-    x[ALPHA] = if x[ALPHA].is_nan() { 0f64.clamp(lo, hi) } else { x[ALPHA].clamp(lo, hi) };
+    x[ALPHA] = x[ALPHA].clamp(lo, hi);
 }
 
 /// Spacing of the sigma points, in standard deviations of the predicted posterior.
