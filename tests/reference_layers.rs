@@ -41,12 +41,13 @@ fn layer_error(snap: &Snapshot, reference: &ReferenceLayers) -> f64 {
     worst
 }
 
-/// Cells whose class differs outside the tolerance band, and cells inside the band.
-fn map_mismatch(snap: &Snapshot, reference: &ReferenceLayers) -> (usize, usize) {
+/// Cells whose class differs outside the tolerance band, cells inside the band, and cells with
+/// evidence.
+fn map_mismatch(snap: &Snapshot, reference: &ReferenceLayers) -> (usize, usize, usize) {
     let (w, wi) = (snap.record.weights, snap.record.indoor_weights);
     let (classes, m, mi) = reference.fuse(&w, &wi);
     let h = |l: Layer, i: usize| reference.get(l)[i];
-    let (mut wrong, mut band) = (0, 0);
+    let (mut wrong, mut band, mut observed) = (0, 0, 0);
     for i in 0..classes.len() {
         let indoor = h(Layer::InPo, i) + h(Layer::InPm, i) > h(Layer::Po, i) + h(Layer::Pm, i);
         let (margin, size) = if indoor {
@@ -59,13 +60,14 @@ fn map_mismatch(snap: &Snapshot, reference: &ReferenceLayers) -> (usize, usize) 
         let (inside, outside) = (h(Layer::InPo, i) + h(Layer::InPm, i), h(Layer::Po, i) + h(Layer::Pm, i));
         let flag_tie = inside + outside > 0.0 && (inside - outside).abs() <= 1e-4 * (inside + outside);
         // Cells without evidence have M = 0 in both, exactly.
+        observed += (size > 0.0) as usize;
         if size > 0.0 && (margin.abs() <= 1e-4 * size || flag_tie) {
             band += 1;
         } else if snap.map.before[i] != classes[i] {
             wrong += 1;
         }
     }
-    (wrong, band)
+    (wrong, band, observed)
 }
 
 fn check(name: &str, drill: &Drill, methods: &[Method], at: &[f64]) {
@@ -77,12 +79,20 @@ fn check(name: &str, drill: &Drill, methods: &[Method], at: &[f64]) {
             let snap = engine.snapshot(k).unwrap();
             let reference = layers_at(drill, engine.config(), &windows, k, ReferenceOptions::like_engine());
             let err = layer_error(&snap, &reference);
-            let (wrong, band) = map_mismatch(&snap, &reference);
+            let (wrong, band, observed) = map_mismatch(&snap, &reference);
             println!(
-                "{name} {method} window {k}: H error {err:.3} of tolerance, map {wrong} cells wrong, {band} on the boundary"
+                "{name} {method} window {k}: H error {err:.3} of tolerance, map {wrong} cells wrong, {band} of {observed} with evidence on the boundary"
             );
             assert!(err <= 1.0, "{name} {method} window {k}: H off by {err} tolerances");
             assert_eq!(wrong, 0, "{name} {method} window {k}: {wrong} cells of another class");
+            // The band excuses the cells it holds from the comparison; measured, it holds at
+            // most one cell of these drills (1 of 359). More than one cell, and more than one in
+            // a hundred of those with evidence, would mean M sits on α across whole regions,
+            // where the comparison says nothing.
+            assert!(
+                band <= (observed / 100).max(1),
+                "{name} {method} window {k}: {band} of {observed} cells on the boundary"
+            );
         }
     }
 }

@@ -149,7 +149,7 @@ pub fn is_bundle(bytes: &[u8]) -> bool {
 /// Reads a bundle. `name` is only for messages.
 pub fn read(name: &str, bytes: &[u8]) -> Result<Drill, FormatError> {
     if bytes.is_empty() {
-        return Err(FormatError::file(name, ErrorKind::Empty, "the file is empty: expected a rescuemap bundle"));
+        return Err(FormatError::empty(name, "a rescuemap bundle"));
     }
     if !bytes.starts_with(MAGIC.get(..bytes.len().min(MAGIC.len())).unwrap_or(MAGIC)) {
         return Err(FormatError::new(

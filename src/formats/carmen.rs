@@ -159,11 +159,7 @@ fn odom(tokens: &[&str]) -> Result<Pose, (ErrorKind, String)> {
 pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.as_str();
     if file.bytes.iter().all(u8::is_ascii_whitespace) {
-        return Err(FormatError::file(
-            name,
-            ErrorKind::Empty,
-            "the file is empty: expected CARMEN log lines (FLASER, ROBOTLASER1, ODOM)",
-        ));
+        return Err(FormatError::empty(name, "CARMEN log lines (FLASER, ROBOTLASER1, ODOM)"));
     }
     let mut check = RowCheck::new(name, "scans");
     let mut scans: Vec<(u64, RawScan)> = Vec::new();

@@ -98,6 +98,11 @@ impl FormatError {
         FormatError::new(file, At::File, kind, message)
     }
 
+    /// An empty file (or one of white space only) where `expected` was expected.
+    pub fn empty(file: &str, expected: impl std::fmt::Display) -> FormatError {
+        FormatError::file(file, ErrorKind::Empty, format!("the file is empty: expected {expected}"))
+    }
+
     /// An error on one line of a text file.
     pub fn line(file: &str, line: u64, kind: ErrorKind, message: impl Into<String>) -> FormatError {
         FormatError::new(file, At::Line(line), kind, message)

@@ -20,10 +20,6 @@ use super::{rfc3339, text, wgs84};
 
 const DAY_S: f64 = 86_400.0;
 
-fn empty_error(file: &InFile, what: &str) -> FormatError {
-    FormatError::file(&file.shown, ErrorKind::Empty, format!("the file is empty: expected {what}"))
-}
-
 /// True when the text looks like NMEA 0183: the first content line holds a sentence, `$`, an
 /// address of a talker and type (`GPGGA`) or a proprietary one (`PMTK011`, `PSRF150`: loggers
 /// start with their own), then `,` or `*` (possibly after a logger's prefix such as Android's
@@ -115,7 +111,7 @@ fn parse_problem(kind: &str, e: &nmea::Error<'_>) -> String {
 pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.as_str();
     if file.bytes.iter().all(u8::is_ascii_whitespace) {
-        return Err(empty_error(file, "NMEA 0183 sentences"));
+        return Err(FormatError::empty(&file.shown, "NMEA 0183 sentences"));
     }
     let mut check = RowCheck::new(name, "GGA/RMC sentences");
     let mut sentences = Vec::new();

@@ -181,7 +181,7 @@ fn point_values(file: &str, p: &RawPoint, time_line: u64, time: &str) -> Result<
 pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.as_str();
     if file.bytes.iter().all(u8::is_ascii_whitespace) {
-        return Err(FormatError::file(name, ErrorKind::Empty, "the file is empty: expected a GPX document"));
+        return Err(FormatError::empty(name, "a GPX document"));
     }
     let points = read_points(name, &file.bytes)?;
     if points.is_empty() {

@@ -189,11 +189,7 @@ pub(crate) fn check_node_id(id: &str) -> Result<(), String> {
 pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<Manifest, FormatError> {
     let bytes = text::strip_bom(bytes);
     if bytes.iter().all(u8::is_ascii_whitespace) {
-        return Err(FormatError::file(
-            file,
-            ErrorKind::Empty,
-            format!("the file is empty: expected a JSON object with \"format\": \"{FORMAT}\""),
-        ));
+        return Err(FormatError::empty(file, format_args!("a JSON object with \"format\": \"{FORMAT}\"")));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
         FormatError::new(

@@ -38,11 +38,7 @@ fn each_row(
     let name = file.shown.as_str();
     let wanted = accepted.iter().map(|h| h.join(",")).collect::<Vec<_>>().join("` or `");
     if file.bytes.iter().all(u8::is_ascii_whitespace) {
-        return Err(FormatError::file(
-            name,
-            ErrorKind::Empty,
-            format!("the file is empty: expected the header line `{wanted}`"),
-        ));
+        return Err(FormatError::empty(name, format_args!("the header line `{wanted}`")));
     }
     let mut lines = text::lines(&file.bytes).skip_while(|l| matches!(l.text, Ok(t) if text::is_blank_or_comment(t)));
     let Some(first) = lines.next() else {

@@ -64,11 +64,7 @@ fn polygon(v: &Value) -> Option<Polygon> {
 pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<(Truth, Vec<String>), FormatError> {
     let bytes = super::text::strip_bom(bytes);
     if bytes.iter().all(u8::is_ascii_whitespace) {
-        return Err(FormatError::file(
-            file,
-            ErrorKind::Empty,
-            "the file is empty: expected a GeoJSON FeatureCollection",
-        ));
+        return Err(FormatError::empty(file, "a GeoJSON FeatureCollection"));
     }
     let c: CollectionJson = serde_json::from_slice(bytes).map_err(|e| {
         let kind = match e.classify() {

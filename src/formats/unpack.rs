@@ -216,7 +216,7 @@ fn gunzip_if_needed(
         return Ok(f);
     }
     if f.bytes.is_empty() {
-        return Err(FormatError::file(&f.shown, ErrorKind::Empty, "the file is empty: expected gzip data"));
+        return Err(FormatError::empty(&f.shown, "gzip data"));
     }
     if !f.bytes.starts_with(GZIP_MAGIC) {
         return Err(FormatError::new(
