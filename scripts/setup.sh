@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Installs what building and testing rescuemap needs on a Debian machine with rustup, using only
-# the package registries: the wasm target, Chromium and ChromeDriver (Debian), wasm-bindgen-cli
-# and Trunk (crates.io, pinned), wasm-opt (npm's binaryen; Debian's is broken). Each step is
-# skipped when what it installs is already there at the right version.
+# the package registries: the wasm target, Chromium, ChromeDriver, npm, Python and GNU time
+# (Debian), wasm-bindgen-cli and Trunk (crates.io, pinned), wasm-opt (npm's binaryen; Debian's
+# is broken). Each step is skipped when what it installs is already there at the right version.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,11 +20,20 @@ fi
 rustup component list --installed | grep -q '^clippy' || rustup component add clippy
 rustup component list --installed | grep -q '^rustfmt' || rustup component add rustfmt
 
-if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
-    say "installing Chromium and ChromeDriver (Debian)"
+# Debian packages, each only when its command is missing: Chromium and ChromeDriver for the
+# browser tests, npm (with Node.js) for wasm-opt and the offline check, Python for the scripts'
+# local web server, GNU time for the benchmarks' memory peak.
+PACKAGES=()
+command -v chromium >/dev/null || PACKAGES+=(chromium)
+command -v chromedriver >/dev/null || PACKAGES+=(chromium-driver)
+command -v npm >/dev/null && command -v node >/dev/null || PACKAGES+=(nodejs npm)
+command -v python3 >/dev/null || PACKAGES+=(python3)
+[ -x /usr/bin/time ] || PACKAGES+=(time)
+if [ ${#PACKAGES[@]} -gt 0 ]; then
+    say "installing ${PACKAGES[*]} (Debian)"
     SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
     $SUDO apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium chromium-driver >/dev/null
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${PACKAGES[@]}" >/dev/null
 fi
 
 if [ "$(wasm-bindgen --version 2>/dev/null | awk '{print $2}')" != "$WASM_BINDGEN_VERSION" ]; then

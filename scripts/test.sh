@@ -19,6 +19,12 @@ step "clippy (wasm32, library and viewer)"
 cargo clippy --lib --bins --locked --target wasm32-unknown-unknown -- -D warnings
 
 step "native tests"
+# The format tests read real third-party logs where they are kept, beside the checkout (never
+# copied into it): ../shared/data/real, whose SOURCES.md says what each file is.
+if [ ! -f ../shared/data/real/SOURCES.md ]; then
+    echo "the tests read real logs from $(cd .. && pwd)/shared/data/real, which is missing" >&2
+    exit 1
+fi
 cargo test --locked
 
 step "engine tests in headless Chromium (wasm-bindgen-test)"

@@ -184,6 +184,8 @@ pub fn describe_hover(files: &[HoveredFile], drill_open: bool, add_to_open: bool
         "a zipped drill folder"
     } else if names.iter().any(|f| f == "drill.json") {
         "a drill folder"
+    } else if !names.is_empty() && names.iter().all(|f| is_table(f)) {
+        "drill tables"
     } else if has(".gpx") || has(".nmea") || mimes.iter().any(|m| m.contains("gpx")) {
         "GPS logs"
     } else if has(".clf") || has(".log") || has(".gz") {
@@ -193,10 +195,29 @@ pub fn describe_hover(files: &[HoveredFile], drill_open: bool, add_to_open: bool
     } else {
         "files"
     };
-    let starts_new =
-        !(drill_open && add_to_open) || matches!(kind, "a .rmap bundle" | "a zipped drill folder" | "a drill folder");
-    let action = if starts_new { "open as a new drill" } else { "add to the open drill" };
+    // Without names (a browser may tell only media types), what the setting says, unless the
+    // type alone starts a drill.
+    let adds = drill_open
+        && if names.is_empty() {
+            add_to_open && kind != "a zipped drill folder"
+        } else {
+            adds_to_open(&names, add_to_open)
+        };
+    let action = if adds { "add to the open drill" } else { "open as a new drill" };
     format!("Drop {count} ({kind}) to {action}")
+}
+
+/// Whether files dropped or picked while a drill is open are added to it rather than opened as
+/// a new drill: when none of them starts a drill of its own, and either the setting says that
+/// logs add to the open drill or they are all tables (`.csv`, `.csv.gz`).
+pub fn adds_to_open(names: &[String], add_to_open: bool) -> bool {
+    !starts_drill(names) && (add_to_open || names.iter().all(|n| is_table(n)))
+}
+
+/// A drill table by its name: `positions.csv`, `beacons.csv.gz`…
+fn is_table(name: &str) -> bool {
+    let n = name.to_lowercase();
+    n.ends_with(".csv") || n.ends_with(".csv.gz")
 }
 
 /// Whether a set of files would start a drill of its own rather than add to the open one.
@@ -248,6 +269,18 @@ mod tests {
         assert_eq!(
             describe_hover(&[hovered("drill.json"), hovered("positions.csv")], true, true),
             "Drop 2 files (a drill folder) to open as a new drill"
+        );
+        // Tables add to the open drill whatever the setting; other logs only when it is on.
+        for add_to_open in [false, true] {
+            assert_eq!(
+                describe_hover(&[hovered("positions.csv"), hovered("beacons.csv.gz")], true, add_to_open),
+                "Drop 2 files (drill tables) to add to the open drill"
+            );
+        }
+        assert_eq!(describe_hover(&[hovered("a.gpx")], true, false), "Drop 1 file (GPS logs) to open as a new drill");
+        assert_eq!(
+            describe_hover(&[hovered("positions.csv")], false, true),
+            "Drop 1 file (drill tables) to open as a new drill"
         );
         let web = HoveredFile { path: None, mime: "application/zip".into() };
         assert_eq!(describe_hover(&[web], false, false), "Drop 1 file (a zipped drill folder) to open as a new drill");

@@ -4,7 +4,7 @@
 //! [`super::layout`], saving in [`super::save`].
 
 use super::command::Command;
-use super::intake::{Delivery, Intake, starts_drill};
+use super::intake::{Delivery, Intake, adds_to_open};
 use super::map_view::{ImageKey, MapTextures, MapView};
 use super::session::{Session, Work};
 use super::settings::Settings;
@@ -291,8 +291,7 @@ impl ViewerApp {
     fn parse(&mut self, files: Vec<(String, Vec<u8>)>) {
         let names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
         let limits = Limits::default();
-        let only_tables = names.iter().all(|n| n.to_lowercase().ends_with(".csv"));
-        let add = !starts_drill(&names) && (self.settings.add_to_open || only_tables);
+        let add = adds_to_open(&names, self.settings.add_to_open);
         match (&self.session, add) {
             (Some(s), true) => match formats::add_files(&s.drill, files, &limits) {
                 Ok(l) => {

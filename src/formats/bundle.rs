@@ -235,11 +235,14 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
     if let Err(e) = z.read_to_end(&mut inflated) {
         let kind =
             if e.kind() == std::io::ErrorKind::UnexpectedEof { ErrorKind::Truncated } else { ErrorKind::Corrupt };
+        // Where the decoder stopped reading: for a file cut short, its end; for damaged data,
+        // the block in which the damage was found.
+        let stopped = HEADER_LEN as u64 + z.get_ref().total_in();
         return Err(FormatError::new(
             name,
-            At::Byte(HEADER_LEN as u64),
+            At::Byte(stopped),
             kind,
-            format!("the compressed drill data is damaged or cut short: {e}"),
+            format!("the compressed drill data (from byte {HEADER_LEN}) is damaged or cut short: {e}"),
         ));
     }
     if inflated.len() as u64 > MAX_INFLATED {
@@ -361,6 +364,8 @@ mod tests {
         let b = write(&tiny());
         let e = read("d.rmap", &b[..b.len() - 3]).unwrap_err();
         assert_eq!(e.kind, ErrorKind::Truncated);
+        // The place named is where the data ran out, the end of what is there.
+        assert_eq!(e.at, At::Byte(b.len() as u64 - 3));
         assert_eq!(read("d.rmap", b"PK\x03\x04").unwrap_err().kind, ErrorKind::Corrupt);
         assert_eq!(read("d.rmap", b"RMAP").unwrap_err().kind, ErrorKind::Truncated);
     }
