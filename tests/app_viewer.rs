@@ -187,6 +187,14 @@ fn a_bad_file_is_reported_and_the_drill_stays() {
     settle(&mut h);
     assert!(h.state().error().unwrap().contains("junk.rmap"), "{:?}", h.state().error());
     assert_eq!(h.state().session().unwrap().drill, before);
+    // A drill whose one fix, 17 days late, would need 1.5 million windows for each of its
+    // three nodes: refused before its windows are allocated, the drill still there.
+    let mut late = folders::example();
+    folders::replace(&mut late, "positions.csv", "\n60,n03,", "\n1500000,n03,");
+    h.state_mut().push(Command::OpenFiles(late));
+    settle(&mut h);
+    assert!(h.state().error().unwrap().contains("node-windows"), "{:?}", h.state().error());
+    assert_eq!(h.state().session().unwrap().drill, before);
 }
 
 #[test]

@@ -351,6 +351,22 @@ fn unrecognised_irrelevant_and_conflicting_files() {
         l.warnings,
         vec!["ignored .DS_Store: not drill data".to_string(), "ignored README.md: not drill data".to_string()]
     );
+    // Names that end like drill files are passed over all the same: a Mac's AppleDouble
+    // companion in a zip, a hidden file, a README of the export.
+    let apple_double = [0u8, 5, 22, 7, 0, 2, 0, 0, b'M', b'a', b'c', b' ', b'O', b'S', b' ', b'X'];
+    let l = load(vec![
+        f("drill.json", MANIFEST),
+        f("__MACOSX/gps/._n01.gpx", apple_double),
+        f(".hidden.gpx", "<gpx>"),
+        f("README.log", "exported from the scanner"),
+    ])
+    .unwrap();
+    assert_eq!(l.warnings.len(), 3, "{:?}", l.warnings);
+    assert!(
+        l.warnings.iter().all(|w| w.starts_with("ignored ") && w.ends_with(": not drill data")),
+        "{:?}",
+        l.warnings
+    );
     assert_error(
         load(vec![f("drill.json", MANIFEST), f("photo.heic", "x")]),
         ErrorKind::Unrecognised,
@@ -367,4 +383,51 @@ fn unrecognised_irrelevant_and_conflicting_files() {
         ErrorKind::Conflict,
         "drill.json: this file starts a new drill",
     );
+}
+
+/// Values that used to get past the readers and refuse the whole drill later, without naming
+/// the file or the line, or that made the reader hold gigabytes for a few kilobytes of input.
+#[test]
+fn damage_is_caught_on_its_line_before_it_costs_memory() {
+    // A tilt of 10⁴¹° (f32 infinity): the row is skipped, with its line.
+    let scan = |t: usize, pitch: &str| format!("{t},n01,0,{pitch},0,-90,90,1 2 3");
+    let rows: Vec<String> = (0..20).map(|t| scan(t, if t == 7 { "1e41" } else { "0" })).collect();
+    let table = format!("t,node,yaw_deg,pitch_deg,roll_deg,angle_min_deg,angle_step_deg,ranges\n{}\n", rows.join("\n"));
+    let l = with_manifest("scans.csv", &table).unwrap();
+    assert_eq!(l.drill.scans.len(), 19);
+    assert!(l.warnings.iter().any(|w| w.contains("line 9: column \"pitch_deg\": 1e41 degrees")), "{:?}", l.warnings);
+
+    // A row of a million commas is counted, not split into a million fields.
+    let commas = format!("t,node,x,y,indoor\n{}\n", ",".repeat(1_000_000));
+    let e = assert_error(with_manifest("positions.csv", &commas), ErrorKind::BadValue, "positions.csv line 2:");
+    assert!(e.message.contains("found 1000001"), "{e}");
+
+    // CARMEN: a line of 200 000 values is refused by its line; timestamps ±1.7·10³⁰⁸ apart,
+    // whose difference is infinite, too.
+    let flaser = |t: &str| format!("FLASER 3 1.0 2.0 3.0 0 0 0 0 0 0 {t} host {t}\n");
+    let wide = format!("FLASER 3 1.0 2.0 3.0 0 0 0 0 0 0 1.5 host 1.5{}\n", " 0".repeat(200_000));
+    let e = assert_error(
+        load(vec![f("n01.log", format!("{}{wide}", flaser("1")))]),
+        ErrorKind::BadValue,
+        "n01.log line 2:",
+    );
+    assert!(e.message.contains("more than 100000 values"), "{e}");
+    let e = assert_error(
+        load(vec![f("n01.log", format!("{}{}", flaser("-1.7e308"), flaser("1.7e308")))]),
+        ErrorKind::BadValue,
+        "n01.log line 2:",
+    );
+    assert!(e.message.contains("too far from the log's first"), "{e}");
+
+    // A log's node comes from its file name: a name that is no node id is refused by the file.
+    let e = assert_error(load(vec![f("my robot.log", flaser("1"))]), ErrorKind::BadValue, "my robot.log:");
+    assert!(e.message.contains("the file's name gives its node") && e.message.contains("rename the file"), "{e}");
+
+    // GPX nested deeper than any track: refused at the element that passes the limit.
+    let deep = format!("<gpx>\n{}", "<a>\n".repeat(10_000));
+    assert_error(load(vec![f("n01.gpx", deep)]), ErrorKind::Corrupt, "n01.gpx line 65:");
+
+    // A drill.json of 17 MB is refused before it is parsed into JSON values.
+    let big = format!("{{\"format\": \"rescuemap-drill/1\", \"pad\": \"{}\"}}", "0".repeat(17 << 20));
+    assert_error(load(vec![f("drill.json", big)]), ErrorKind::TooLarge, "drill.json:");
 }

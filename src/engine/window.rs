@@ -22,6 +22,11 @@ use std::collections::{BTreeMap, BTreeSet};
 /// Drills longer than this many windows are refused rather than allocated.
 pub const MAX_WINDOWS: usize = 2_000_000;
 
+/// Every window keeps a position slot per node, so windows × nodes is bounded too (an hour of
+/// 1 s windows for 60 nodes is 216 000): a drill of many nodes stretched over weeks by one log
+/// with a wrong clock is refused rather than allocated.
+pub const MAX_NODE_WINDOWS: usize = 4_000_000;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WindowParams {
     pub window_s: f64,
@@ -136,6 +141,13 @@ pub enum WindowError {
         Num(*.window_s)
     )]
     TooLong { duration_s: f64, window_s: f64, windows: f64, max: usize },
+    #[error(
+        "the drill lasts {:.0} s, {windows} windows of {} s for each of its {nodes} nodes; at most {max} node-windows are \
+         supported (is the clock of one log wrong, or would a longer window do?)",
+        Num(*.duration_s),
+        Num(*.window_s)
+    )]
+    TooManyNodes { duration_s: f64, window_s: f64, windows: usize, nodes: usize, max: usize },
 }
 
 /// Builds the per-node tracks: fixes sorted by time, indoor runs straightened into lines.
@@ -233,6 +245,15 @@ pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, Wi
         return Err(WindowError::TooLong { duration_s: duration, window_s: dt, windows: n, max: MAX_WINDOWS });
     }
     let n = n as usize;
+    if n.saturating_mul(drill.nodes.len()) > MAX_NODE_WINDOWS {
+        return Err(WindowError::TooManyNodes {
+            duration_s: duration,
+            window_s: dt,
+            windows: n,
+            nodes: drill.nodes.len(),
+            max: MAX_NODE_WINDOWS,
+        });
+    }
     let window_of = |t: f64| -> Option<usize> {
         if t.is_finite() && t >= 0.0 { Some(((t / dt) as usize).min(n - 1)) } else { None }
     };

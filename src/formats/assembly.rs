@@ -142,6 +142,13 @@ impl Assembly {
                 ),
             ));
         }
+        super::manifest::check_node_id(name).map_err(|why| {
+            FormatError::file(
+                file,
+                ErrorKind::BadValue,
+                format!("the file's name gives its node: {why}; rename the file (as n01.gpx, n01.clf…)"),
+            )
+        })?;
         let id = NodeId::try_from(self.drill.nodes.len())
             .map_err(|_| FormatError::file(file, ErrorKind::BadValue, format!("more than {} nodes", NodeId::MAX)))?;
         if self.nodes == NodeMode::Adding {

@@ -19,6 +19,10 @@ use super::unpack::InFile;
 use crate::drill::{NodeId, PositionFix, Scan};
 use crate::num::Num;
 
+/// The most whitespace-separated values a line may hold: far more than any laser line (1081
+/// readings and as many remissions for a UTM-30LX).
+const MAX_TOKENS: usize = 100_000;
+
 /// Out-of-order arrival tolerated before a timestamp counts as broken. The Intel log steps
 /// back by up to 0.86 s between scans.
 pub const MAX_STEP_BACK_S: f64 = 2.0;
@@ -73,12 +77,12 @@ fn count(tokens: &[&str], i: usize, what: &str, needed_after: usize) -> Result<u
     let n = num(tokens, i, what)?;
     let left = tokens.len().saturating_sub(i + 1);
     if n < 0.0 || n.fract() != 0.0 {
-        return Err((ErrorKind::BadValue, format!("{what}: expected a whole number, found {n}")));
+        return Err((ErrorKind::BadValue, format!("{what}: expected a whole number, found {}", Num(n))));
     }
     if n as usize > left.saturating_sub(needed_after) {
         return Err((
             ErrorKind::Truncated,
-            format!("{what} is {n} but the line holds fewer values (is it cut short?)"),
+            format!("{what} is {} but the line holds fewer values (is it cut short?)", Num(n)),
         ));
     }
     Ok(n as usize)
@@ -177,8 +181,27 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                 continue;
             }
         };
-        let tokens: Vec<&str> = t.split_ascii_whitespace().collect();
+        // A laser line holds a few thousand values (readings, remissions, the pose); a damaged
+        // one may hold millions, which are not collected.
+        let tokens: Vec<&str> = t.split_ascii_whitespace().take(MAX_TOKENS + 1).collect();
         let kind = tokens.first().copied().unwrap_or("");
+        if tokens.len() > MAX_TOKENS {
+            if matches!(kind, "FLASER" | "ROBOTLASER1") {
+                check.row();
+                check.skip_line(
+                    FormatError::line(
+                        name,
+                        l.number,
+                        ErrorKind::BadValue,
+                        format!("{kind}: more than {MAX_TOKENS} values"),
+                    ),
+                    l.terminated,
+                );
+            } else {
+                *ignored.entry(format!("over-long {}", text::excerpt(kind))).or_default() += 1;
+            }
+            continue;
+        }
         let err = |(k, why): (ErrorKind, String)| FormatError::line(name, l.number, k, format!("{kind}: {why}"));
         match kind {
             "FLASER" | "ROBOTLASER1" => {
@@ -215,7 +238,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
             odo_check.row();
             odo_check.skip(e);
         }
-        let kept = keep_in_order(name, odoms, |p| p.t_raw, &mut odo_check);
+        let kept = keep_in_order(name, odoms, |p| p.t_raw, t0, &mut odo_check);
         odo_check.finish(&mut asm.warnings)?;
         if kept.is_empty() {
             return Err(FormatError::file(
@@ -228,7 +251,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
             asm.drill.fixes.push(PositionFix { t_s: p.t_raw - t0, node, xy: Some([p.x, p.y]), indoor: true });
         }
     } else {
-        let kept = keep_in_order(name, scans, |s| s.pose.t_raw, &mut check);
+        let kept = keep_in_order(name, scans, |s| s.pose.t_raw, t0, &mut check);
         check.finish(&mut asm.warnings)?;
         push_scans(asm, node, t0, kept);
     }
@@ -239,13 +262,28 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
     Ok(())
 }
 
-/// Keeps messages whose timestamp steps back by at most [`MAX_STEP_BACK_S`]; others are
-/// skipped as broken.
-fn keep_in_order<T>(name: &str, items: Vec<(u64, T)>, t_of: impl Fn(&T) -> f64, check: &mut RowCheck) -> Vec<T> {
+/// Keeps messages whose timestamp steps back by at most [`MAX_STEP_BACK_S`] and lies a finite
+/// time from the log's first one, `t0`; others are skipped as broken.
+fn keep_in_order<T>(
+    name: &str,
+    items: Vec<(u64, T)>,
+    t_of: impl Fn(&T) -> f64,
+    t0: f64,
+    check: &mut RowCheck,
+) -> Vec<T> {
     let mut latest: Option<f64> = None;
     let mut kept = Vec::with_capacity(items.len());
     for (line, item) in items {
         let t = t_of(&item);
+        if !(t - t0).is_finite() {
+            check.skip(FormatError::line(
+                name,
+                line,
+                ErrorKind::BadValue,
+                format!("ipc timestamp {} is too far from the log's first, {}", Num(t), Num(t0)),
+            ));
+            continue;
+        }
         if let Some(l) = latest
             && t < l - MAX_STEP_BACK_S
         {

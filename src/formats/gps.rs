@@ -82,7 +82,8 @@ fn says_no_fix(sentence: &str) -> bool {
         return false;
     }
     let body = sentence.split('*').next().unwrap_or("");
-    let fields: Vec<&str> = body.split(',').collect();
+    // Only the first fields are asked about (a damaged line may hold millions).
+    let fields: Vec<&str> = body.split(',').take(8).collect();
     match (sentence.get(3..6), fields.len()) {
         (Some("GGA"), n) if n > 6 => matches!(fields[6].trim(), "" | "0"),
         (Some("RMC"), n) if n > 2 => matches!(fields[2].trim(), "" | "V"),

@@ -61,6 +61,10 @@ fn xml_error(file: &str, e: &xml::reader::Error, token_at: TextPosition) -> Form
     FormatError::line(file, at.row + 1, kind, msg)
 }
 
+/// GPX nests a track point's fields four elements deep (`gpx/trk/trkseg/trkpt/time`); extensions
+/// add a few more. Deeper nesting is refused.
+const MAX_DEPTH: usize = 64;
+
 /// The track points of a GPX document in file order, or the first XML error.
 fn read_points(file: &str, bytes: &[u8]) -> Result<Vec<RawPoint>, FormatError> {
     let config = ParserConfig::new()
@@ -83,6 +87,16 @@ fn read_points(file: &str, bytes: &[u8]) -> Result<Vec<RawPoint>, FormatError> {
         match event {
             XmlEvent::StartElement { name, attributes, .. } => {
                 depth += 1;
+                // The XML reader's work per element grows with the depth: a file of nothing but
+                // nested tags would take minutes.
+                if depth > MAX_DEPTH {
+                    return Err(FormatError::line(
+                        file,
+                        line,
+                        ErrorKind::Corrupt,
+                        format!("not a GPX track: elements nested more than {MAX_DEPTH} deep"),
+                    ));
+                }
                 if depth == 1 && name.local_name != "gpx" {
                     return Err(FormatError::line(
                         file,
@@ -395,6 +409,20 @@ mod tests {
             // The message is shown in a banner: no raw control characters in it.
             assert!(!e.message.chars().any(char::is_control), "{what}: {e:?}");
         }
+    }
+
+    #[test]
+    fn deep_nesting_is_refused_where_it_passes_the_limit() {
+        // 100 000 nested elements, 300 KB: refused at the 65th, on its line, without reading on.
+        let deep = format!("<?xml version=\"1.0\"?>\n<gpx>\n{}", "<a>\n".repeat(100_000));
+        let e = read_bytes(deep.into_bytes()).unwrap_err();
+        assert_eq!((e.kind, &e.at), (ErrorKind::Corrupt, &At::Line(2 + MAX_DEPTH as u64)), "{e}");
+        // Extensions nested a few levels inside a point are read as before.
+        let ext = "<extensions><a><b><c><d>1</d></c></b></a></extensions>";
+        let doc = format!(
+            "<gpx><trk><trkseg><trkpt lat=\"47.9\" lon=\"7.8\"><time>2024-03-15T12:00:00Z</time>{ext}</trkpt></trkseg></trk></gpx>"
+        );
+        assert_eq!(times(&read_bytes(doc.into_bytes()).unwrap()), vec![0.0]);
     }
 
     #[test]

@@ -185,11 +185,23 @@ pub(crate) fn check_node_id(id: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// The largest `drill.json` read.
+const MAX_MANIFEST_BYTES: usize = 16 << 20;
+
 /// Reads `drill.json`.
 pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<Manifest, FormatError> {
     let bytes = text::strip_bom(bytes);
     if bytes.iter().all(u8::is_ascii_whitespace) {
         return Err(FormatError::empty(file, format_args!("a JSON object with \"format\": \"{FORMAT}\"")));
+    }
+    // A manifest of the most nodes a drill may have is about 2 MB; parsed into JSON values a
+    // file takes several times its size, so a larger one is refused before it is parsed.
+    if bytes.len() > MAX_MANIFEST_BYTES {
+        return Err(FormatError::file(
+            file,
+            ErrorKind::TooLarge,
+            format!("{} bytes: a drill.json holds settings and nodes, at most {MAX_MANIFEST_BYTES} bytes", bytes.len()),
+        ));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
         FormatError::new(

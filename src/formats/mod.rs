@@ -236,10 +236,15 @@ const MANIFEST: usize = 1;
 fn classify(files: Vec<InFile>, warnings: &mut Vec<String>) -> Result<Vec<(usize, InFile)>, FormatError> {
     let mut out: Vec<(usize, InFile)> = Vec::new();
     for f in files {
+        // Notes, hidden files and a Mac's `__MACOSX/._n01.gpx` companions are passed over before
+        // any importer looks at them: their names may end like drill files.
+        if unpack::is_junk(&f.path) {
+            warnings.push(format!("ignored {}: not drill data", f.shown));
+            continue;
+        }
         let first = f.bytes.get(..SNIFF_BYTES.min(f.bytes.len())).unwrap_or_default();
         match IMPORTERS.iter().position(|i| i.accepts(&f.path, first)) {
             Some(i) => out.push((i, f)),
-            None if unpack::is_junk(&f.path) => warnings.push(format!("ignored {}: not drill data", f.shown)),
             None => {
                 return Err(FormatError::file(
                     &f.shown,

@@ -82,21 +82,17 @@ fn each_row(
             }
         };
         check.row();
-        let f = text::fields(t);
-        let result = if f.len() != columns {
-            let (kind, why) = if !l.terminated && f.len() < columns {
+        // The fields are counted before they are collected: a damaged line may hold millions.
+        let found = t.bytes().filter(|&b| b == b',').count() + 1;
+        let result = if found != columns {
+            let (kind, why) = if !l.terminated && found < columns {
                 (ErrorKind::Truncated, "the line is cut short (is the file truncated?)")
             } else {
                 (ErrorKind::BadValue, "wrong number of columns")
             };
-            Err(FormatError::line(
-                name,
-                l.number,
-                kind,
-                format!("{why}: expected {columns} columns, found {}", f.len()),
-            ))
+            Err(FormatError::line(name, l.number, kind, format!("{why}: expected {columns} columns, found {found}")))
         } else {
-            row(layout, l.number, &f)
+            row(layout, l.number, &text::fields(t))
         };
         if let Err(e) = result {
             check.skip_line(e, l.terminated);
@@ -317,12 +313,23 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
             let t_s = text::parse_f64(&name, line, "t", t)?;
             let id = asm.row_node(&index, &name, line, "node", node)?;
             let deg = |col: &str, v: &str| text::parse_f64(&name, line, col, v);
+            // A tilt in degrees: one turn either way at most (10⁴¹° is no tilt, and would not
+            // even fit the engine's f32). Headings may be unwrapped, and are not bounded.
+            let tilt = |col: &str, v: &str| match deg(col, v)? {
+                d if d.abs() <= 360.0 => Ok(d),
+                d => Err(FormatError::line(
+                    &name,
+                    line,
+                    ErrorKind::BadValue,
+                    format!("column \"{col}\": {} degrees is more than a full turn (at most ±360)", Num(d)),
+                )),
+            };
             let scan = Scan {
                 t_s,
                 node: id,
                 yaw_rad: deg("yaw_deg", yaw)?.to_radians(),
-                pitch_rad: deg("pitch_deg", pitch)?.to_radians() as f32,
-                roll_rad: deg("roll_deg", roll)?.to_radians() as f32,
+                pitch_rad: tilt("pitch_deg", pitch)?.to_radians() as f32,
+                roll_rad: tilt("roll_deg", roll)?.to_radians() as f32,
                 angle_min_rad: deg("angle_min_deg", amin)?.to_radians(),
                 angle_step_rad: deg("angle_step_deg", astep)?.to_radians(),
                 ranges_m: parse_ranges(&name, line, ranges)?.into(),
