@@ -427,7 +427,32 @@ fn damage_is_caught_on_its_line_before_it_costs_memory() {
     let deep = format!("<gpx>\n{}", "<a>\n".repeat(10_000));
     assert_error(load(vec![f("n01.gpx", deep)]), ErrorKind::Corrupt, "n01.gpx line 65:");
 
+    // A table that an editor saved "empty" holds a byte order mark: empty, not "only comments".
+    assert_error(with_manifest("scans.csv", "\u{feff}"), ErrorKind::Empty, "scans.csv: the file is empty");
+
     // A drill.json of 17 MB is refused before it is parsed into JSON values.
     let big = format!("{{\"format\": \"rescuemap-drill/1\", \"pad\": \"{}\"}}", "0".repeat(17 << 20));
     assert_error(load(vec![f("drill.json", big)]), ErrorKind::TooLarge, "drill.json:");
+}
+
+/// An encrypted entry is refused by its own name (the archive reader refuses it before it can be
+/// asked whether it is encrypted, and its message named only the entry's number).
+#[test]
+fn an_encrypted_zip_entry_is_named() {
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    w.start_file("d/drill.json", stored).unwrap();
+    w.write_all(MANIFEST.as_bytes()).unwrap();
+    w.start_file("d/n01.gpx", stored).unwrap();
+    w.write_all(b"<gpx></gpx>").unwrap();
+    let mut z = w.finish().unwrap().into_inner();
+    // Bit 0 of the general purpose flags says "encrypted": set it in the second entry's local
+    // header and in its central directory record.
+    let find_all = |z: &[u8], sig: &[u8]| -> Vec<usize> { (0..z.len() - 3).filter(|&i| &z[i..i + 4] == sig).collect() };
+    let local = find_all(&z, b"PK\x03\x04")[1];
+    let central = find_all(&z, b"PK\x01\x02")[1];
+    z[local + 6] |= 1;
+    z[central + 8] |= 1;
+    let e = assert_error(load(vec![f("d.zip", &z)]), ErrorKind::Corrupt, "d.zip entry \"d/n01.gpx\":");
+    assert!(e.message.contains("encrypted"), "{e}");
 }

@@ -162,7 +162,7 @@ fn odom(tokens: &[&str]) -> Result<Pose, (ErrorKind, String)> {
 /// Reads a CARMEN log as the node named after the file.
 pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.as_str();
-    if file.bytes.iter().all(u8::is_ascii_whitespace) {
+    if text::is_blank(&file.bytes) {
         return Err(FormatError::empty(name, "CARMEN log lines (FLASER, ROBOTLASER1, ODOM)"));
     }
     let mut check = RowCheck::new(name, "scans");

@@ -111,7 +111,7 @@ fn parse_problem(kind: &str, e: &nmea::Error<'_>) -> String {
 /// Adds the GGA/RMC fixes of an NMEA log as the fixes of the node the file is named after.
 pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.as_str();
-    if file.bytes.iter().all(u8::is_ascii_whitespace) {
+    if text::is_blank(&file.bytes) {
         return Err(FormatError::empty(&file.shown, "NMEA 0183 sentences"));
     }
     let mut check = RowCheck::new(name, "GGA/RMC sentences");

@@ -194,7 +194,7 @@ fn point_values(file: &str, p: &RawPoint, time_line: u64, time: &str) -> Result<
 /// Adds the track points of a GPX file as the fixes of the node the file is named after.
 pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError> {
     let name = file.shown.as_str();
-    if file.bytes.iter().all(u8::is_ascii_whitespace) {
+    if text::is_blank(&file.bytes) {
         return Err(FormatError::empty(name, "a GPX document"));
     }
     let points = read_points(name, &file.bytes)?;

@@ -191,7 +191,7 @@ const MAX_MANIFEST_BYTES: usize = 16 << 20;
 /// Reads `drill.json`.
 pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<Manifest, FormatError> {
     let bytes = text::strip_bom(bytes);
-    if bytes.iter().all(u8::is_ascii_whitespace) {
+    if text::is_blank(bytes) {
         return Err(FormatError::empty(file, format_args!("a JSON object with \"format\": \"{FORMAT}\"")));
     }
     // A manifest of the most nodes a drill may have is about 2 MB; parsed into JSON values a
@@ -300,6 +300,8 @@ pub(crate) fn validate_config(file: &str, c: &DrillConfig) -> Result<(), FormatE
         ("max_range_m", c.lrs_max_range_m),
         ("reach_m", c.lrs_reach_m),
         ("gps_sigma_m", c.gps_sigma_m),
+        // The kernel of indoor labels: σ 0 is no kernel at all, which the engine refuses.
+        ("pdr_sigma_m", c.pdr_sigma_m),
         ("cell_m", c.cell_m),
     ];
     for (key, v) in positive {
@@ -310,13 +312,6 @@ pub(crate) fn validate_config(file: &str, c: &DrillConfig) -> Result<(), FormatE
                 format!("\"{key}\" is {}: expected a number above 0", Num(v)),
             ));
         }
-    }
-    if !(c.pdr_sigma_m.is_finite() && c.pdr_sigma_m >= 0.0) {
-        return Err(FormatError::file(
-            file,
-            ErrorKind::BadValue,
-            format!("\"pdr_sigma_m\" is {}: expected 0 or more", Num(c.pdr_sigma_m)),
-        ));
     }
     if !(c.lrs_max_tilt_deg.is_finite() && (0.0..=90.0).contains(&c.lrs_max_tilt_deg)) {
         return Err(FormatError::file(

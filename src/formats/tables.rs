@@ -37,7 +37,7 @@ fn each_row(
 ) -> Result<(), FormatError> {
     let name = file.shown.as_str();
     let wanted = accepted.iter().map(|h| h.join(",")).collect::<Vec<_>>().join("` or `");
-    if file.bytes.iter().all(u8::is_ascii_whitespace) {
+    if text::is_blank(&file.bytes) {
         return Err(FormatError::empty(name, format_args!("the header line `{wanted}`")));
     }
     let mut lines = text::lines(&file.bytes).skip_while(|l| matches!(l.text, Ok(t) if text::is_blank_or_comment(t)));

@@ -20,6 +20,12 @@ pub(crate) fn strip_bom(bytes: &[u8]) -> &[u8] {
     bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
 }
 
+/// True for a file with nothing in it but white space (and perhaps a byte order mark, which is
+/// what an editor saves for an "empty" file).
+pub(crate) fn is_blank(bytes: &[u8]) -> bool {
+    strip_bom(bytes).iter().all(u8::is_ascii_whitespace)
+}
+
 /// The lines of `bytes`, split at `\n` with a trailing `\r` removed and a UTF-8 byte order
 /// mark at the start dropped.
 pub(crate) fn lines(bytes: &[u8]) -> impl Iterator<Item = Line<'_>> {

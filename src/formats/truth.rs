@@ -63,7 +63,7 @@ fn polygon(v: &Value) -> Option<Polygon> {
 /// Reads a truth FeatureCollection; the warnings say what was ignored.
 pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<(Truth, Vec<String>), FormatError> {
     let bytes = super::text::strip_bom(bytes);
-    if bytes.iter().all(u8::is_ascii_whitespace) {
+    if super::text::is_blank(bytes) {
         return Err(FormatError::empty(file, "a GeoJSON FeatureCollection"));
     }
     let c: CollectionJson = serde_json::from_slice(bytes).map_err(|e| {

@@ -37,6 +37,7 @@ impl InFile {
 const ZIP_MAGIC: &[u8] = b"PK\x03\x04";
 const EMPTY_ZIP_MAGIC: &[u8] = b"PK\x05\x06";
 const GZIP_MAGIC: &[u8] = b"\x1f\x8b";
+const ENCRYPTED: &str = "the entry is encrypted: expected a plain zip";
 
 /// Human-readable size.
 pub(crate) fn size_text(bytes: u64) -> String {
@@ -167,8 +168,18 @@ fn unzip(
     })?;
     let mut members = Vec::new();
     for i in 0..archive.len() {
+        // The entry's own name for its messages, also where it cannot be opened (an encrypted
+        // entry is refused by the archive reader before it can say so).
+        let listed =
+            archive.name_for_index(i).and_then(Result::ok).map(|n| format!("entry \"{}\"", super::text::excerpt(&n)));
         let mut entry = archive.by_index(i).map_err(|e| {
-            FormatError::new(name, At::Item(format!("entry {}", i + 1)), ErrorKind::Corrupt, e.to_string())
+            let at = At::Item(listed.clone().unwrap_or_else(|| format!("entry {}", i + 1)));
+            match e {
+                zip::result::ZipError::UnsupportedArchive(why) if why == zip::result::ZipError::PASSWORD_REQUIRED => {
+                    FormatError::new(name, at, ErrorKind::Corrupt, ENCRYPTED)
+                }
+                e => FormatError::new(name, at, ErrorKind::Corrupt, e.to_string()),
+            }
         })?;
         let member = entry.name().map(|n| n.to_string()).unwrap_or_else(|_| format!("entry {}", i + 1));
         let at = At::Item(format!("entry \"{}\"", super::text::excerpt(&member)));
@@ -176,7 +187,7 @@ fn unzip(
             continue;
         }
         if entry.encrypted() {
-            return Err(FormatError::new(name, at, ErrorKind::Corrupt, "the entry is encrypted: expected a plain zip"));
+            return Err(FormatError::new(name, at, ErrorKind::Corrupt, ENCRYPTED));
         }
         if lower_ends_with(&member, ".zip") {
             warnings.push(format!("{name}: ignored {member}: a zip inside a zip is not read"));

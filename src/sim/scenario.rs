@@ -380,7 +380,7 @@ impl Scenario {
         in_range(m.lrs_max_range_m, 1e-3, 1000.0, "map.lrs_max_range_m")?;
         in_range(m.lrs_max_tilt_deg, 0.0, 90.0, "map.lrs_max_tilt_deg")?;
         in_range(m.gps_sigma_m, 1e-3, 1000.0, "map.gps_sigma_m")?;
-        in_range(m.pdr_sigma_m, 0.0, 1000.0, "map.pdr_sigma_m")?;
+        in_range(m.pdr_sigma_m, 1e-3, 1000.0, "map.pdr_sigma_m")?;
         in_range(m.cell_m, 0.01, 100.0, "map.cell_m")?;
         Ok(())
     }
