@@ -184,29 +184,19 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
         // A laser line holds a few thousand values (readings, remissions, the pose); a damaged
         // one may hold millions, which are not collected.
         let tokens: Vec<&str> = t.split_ascii_whitespace().take(MAX_TOKENS + 1).collect();
+        let too_long = tokens.len() > MAX_TOKENS;
         let kind = tokens.first().copied().unwrap_or("");
-        if tokens.len() > MAX_TOKENS {
-            if matches!(kind, "FLASER" | "ROBOTLASER1") {
-                check.row();
-                check.skip_line(
-                    FormatError::line(
-                        name,
-                        l.number,
-                        ErrorKind::BadValue,
-                        format!("{kind}: more than {MAX_TOKENS} values"),
-                    ),
-                    l.terminated,
-                );
-            } else {
-                *ignored.entry(format!("over-long {}", text::excerpt(kind))).or_default() += 1;
-            }
-            continue;
-        }
         let err = |(k, why): (ErrorKind, String)| FormatError::line(name, l.number, k, format!("{kind}: {why}"));
         match kind {
             "FLASER" | "ROBOTLASER1" => {
                 check.row();
-                let parsed = if kind == "FLASER" { flaser(&tokens) } else { robotlaser1(&tokens) };
+                let parsed = if too_long {
+                    Err((ErrorKind::BadValue, format!("more than {MAX_TOKENS} values")))
+                } else if kind == "FLASER" {
+                    flaser(&tokens)
+                } else {
+                    robotlaser1(&tokens)
+                };
                 match parsed {
                     Ok(s) => {
                         t0.get_or_insert(s.pose.t_raw);
@@ -215,7 +205,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                     Err(e) => check.skip_line(err(e), l.terminated),
                 }
             }
-            "ODOM" => match odom(&tokens) {
+            "ODOM" if !too_long => match odom(&tokens) {
                 Ok(p) => {
                     t0.get_or_insert(p.t_raw);
                     odoms.push((l.number, p));
@@ -223,8 +213,13 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                 Err(e) => bad_odom.push(err(e)),
             },
             _ => {
-                let key =
-                    if IGNORED.contains(&kind) { kind.to_string() } else { format!("unknown {}", text::excerpt(kind)) };
+                let key = if too_long {
+                    format!("over-long {}", text::excerpt(kind))
+                } else if IGNORED.contains(&kind) {
+                    kind.to_string()
+                } else {
+                    format!("unknown {}", text::excerpt(kind))
+                };
                 *ignored.entry(key).or_default() += 1;
             }
         }

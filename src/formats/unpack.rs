@@ -6,6 +6,7 @@
 //! truncated gzip file keeps what could be decompressed (a warning says so): the readers
 //! skip the last, cut line and the rest of a long log is still usable.
 
+use std::borrow::Cow;
 use std::io::Read;
 
 use super::Limits;
@@ -168,21 +169,18 @@ fn unzip(
     })?;
     let mut members = Vec::new();
     for i in 0..archive.len() {
-        // The entry's own name for its messages, also where it cannot be opened (an encrypted
-        // entry is refused by the archive reader before it can say so).
-        let listed =
-            archive.name_for_index(i).and_then(Result::ok).map(|n| format!("entry \"{}\"", super::text::excerpt(&n)));
-        let mut entry = archive.by_index(i).map_err(|e| {
-            let at = At::Item(listed.clone().unwrap_or_else(|| format!("entry {}", i + 1)));
-            match e {
-                zip::result::ZipError::UnsupportedArchive(why) if why == zip::result::ZipError::PASSWORD_REQUIRED => {
-                    FormatError::new(name, at, ErrorKind::Corrupt, ENCRYPTED)
-                }
-                e => FormatError::new(name, at, ErrorKind::Corrupt, e.to_string()),
-            }
-        })?;
-        let member = entry.name().map(|n| n.to_string()).unwrap_or_else(|_| format!("entry {}", i + 1));
+        // The entry's name from the archive's directory, taken before the entry is opened so
+        // that a refusal to open it (an encrypted entry, refused by the archive reader before
+        // it can say so) names it too.
+        let member =
+            archive.name_for_index(i).and_then(Result::ok).map_or_else(|| format!("entry {}", i + 1), Cow::into_owned);
         let at = At::Item(format!("entry \"{}\"", super::text::excerpt(&member)));
+        let mut entry = archive.by_index(i).map_err(|e| match e {
+            zip::result::ZipError::UnsupportedArchive(why) if why == zip::result::ZipError::PASSWORD_REQUIRED => {
+                FormatError::new(name, at.clone(), ErrorKind::Corrupt, ENCRYPTED)
+            }
+            e => FormatError::new(name, at.clone(), ErrorKind::Corrupt, e.to_string()),
+        })?;
         if entry.is_dir() {
             continue;
         }
