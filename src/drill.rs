@@ -201,14 +201,20 @@ fn ring_contains(ring: &[[f64; 2]], x: f64, y: f64) -> bool {
     }
     let mut j = n - 1;
     for i in 0..n {
-        let [xi, yi] = ring[i];
-        let [xj, yj] = ring[j];
-        if (yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi {
+        if edge_crossing(ring[i], ring[j], y).is_some_and(|c| x < c) {
             inside = !inside;
         }
         j = i;
     }
     inside
+}
+
+/// Where the ring edge from `a` to `b` crosses the line at height `y`, if it straddles it (one end
+/// above `y`, the other at or below): the even-odd test's crossing, shared by everything that
+/// must agree with [`Polygon::contains`] bit for bit.
+pub(crate) fn edge_crossing(a: [f64; 2], b: [f64; 2], y: f64) -> Option<f64> {
+    let ([xi, yi], [xj, yj]) = (a, b);
+    ((yi > y) != (yj > y)).then(|| (xj - xi) * (y - yi) / (yj - yi) + xi)
 }
 
 impl Truth {

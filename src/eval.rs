@@ -10,7 +10,7 @@
 //! - The trivial map that calls every cell an obstacle, whose CRR is the obstacle share of the
 //!   site, so that no figure hides behind a site that is mostly buildings.
 
-use crate::drill::{Drill, Truth};
+use crate::drill::{Drill, Truth, edge_crossing};
 use crate::engine::raster::clip_to_box;
 use crate::engine::{
     CellClass, Engine, EngineConfig, EngineError, Estimate, GridSpec, IndoorWeightSet, Method, WeightSet,
@@ -20,27 +20,67 @@ use serde::Serialize;
 
 /// The true class of every cell (at its centre): [`Truth::is_obstacle`] of the centre.
 ///
-/// Each obstacle asks only the cells around its outline: the even-odd test counts the edges
-/// that straddle a point's y and pass to its right, so a point above, below or to the right of
-/// the outline meets none, and one to its left meets every straddling edge, an even number.
-/// A site of 4 million cells and 81 buildings is then a few million tests, not a billion.
+/// Each obstacle is filled a row of cell centres at a time, with the even-odd rule of
+/// [`crate::drill::Polygon::contains`]: the edges that straddle the row's y cross it at the x that
+/// test computes, and a centre is inside when an odd number of those crossings lie to its right.
+/// Only the rows and columns around the outline are looked at. A row costs its obstacle's edges
+/// plus its cells, so an outline of thousands of vertices costs about what it has, not vertices
+/// × cells (800 million edge tests for a 5 000-vertex outline on 400 × 400 cells).
 pub fn truth_classes(grid: &GridSpec, truth: &Truth) -> Vec<CellClass> {
     let mut classes = vec![CellClass::Movable; grid.len()];
+    let (mut crossings, mut inside, mut in_hole) = (Vec::new(), Vec::new(), Vec::new());
     for obstacle in &truth.obstacles {
         let (columns, rows) = cells_around(grid, &obstacle.exterior);
+        // Cell centres are computed as `GridSpec::world_from_cell` does, so that they are the
+        // points the even-odd test would be asked about, bit for bit.
+        let xs: Vec<f64> = columns.clone().map(|cx| grid.world_from_cell(cx, 0)[0]).collect();
+        if xs.is_empty() {
+            continue;
+        }
         for cy in rows {
-            for cx in columns.clone() {
-                let i = grid.index(cx, cy);
-                if classes[i] == CellClass::Movable {
-                    let c = grid.world_from_cell(cx, cy);
-                    if obstacle.contains(c[0], c[1]) {
-                        classes[i] = CellClass::Obstacle;
-                    }
+            let y = grid.world_from_cell(0, cy)[1];
+            ring_row(&obstacle.exterior, y, &xs, &mut crossings, &mut inside);
+            for hole in &obstacle.holes {
+                ring_row(hole, y, &xs, &mut crossings, &mut in_hole);
+                for (a, h) in inside.iter_mut().zip(&in_hole) {
+                    *a &= !h;
                 }
+            }
+            for (cx, _) in columns.clone().zip(&inside).filter(|(_, a)| **a) {
+                classes[grid.index(cx, cy)] = CellClass::Obstacle;
             }
         }
     }
     classes
+}
+
+/// Whether each point (`xs`, ascending, at height `y`) is inside `ring` by the even-odd rule:
+/// the same predicate as the point test, for a row of points at once.
+fn ring_row(ring: &[[f64; 2]], y: f64, xs: &[f64], crossings: &mut Vec<f64>, inside: &mut Vec<bool>) {
+    crossings.clear();
+    inside.clear();
+    let n = ring.len();
+    if n < 3 {
+        inside.resize(xs.len(), false);
+        return;
+    }
+    let mut j = n - 1;
+    for i in 0..n {
+        // A crossing at NaN is to nobody's right.
+        if let Some(c) = edge_crossing(ring[i], ring[j], y).filter(|c| !c.is_nan()) {
+            crossings.push(c);
+        }
+        j = i;
+    }
+    crossings.sort_unstable_by(f64::total_cmp);
+    // `passed`: the crossings at or left of x, which do not count for it.
+    let mut passed = 0;
+    for &x in xs {
+        while passed < crossings.len() && crossings[passed] <= x {
+            passed += 1;
+        }
+        inside.push((crossings.len() - passed) % 2 == 1);
+    }
 }
 
 /// The columns and rows of the cells within a cell of a ring's extent (all of them when a
@@ -339,18 +379,31 @@ mod tests {
         // around each outline give the classes that asking every centre gives.
         let grid = GridSpec::covering(Bounds { min_x: -3.0, min_y: 2.0, max_x: 18.0, max_y: 16.0 }, 0.7).unwrap();
         let mut rng = crate::rng::Rng::new(9);
+        // Some rings have hundreds of vertices, some cross themselves, and some put vertices
+        // on the very rows and columns of cell centres, where a crossing ties with a centre.
         let ring = |rng: &mut crate::rng::Rng, centre: [f64; 2], r: f64| -> Vec<[f64; 2]> {
-            let n = 3 + rng.below(9);
+            let n = if rng.below(4) == 0 { 3 + rng.below(400) } else { 3 + rng.below(9) };
+            let (tangled, on_centres) = (rng.below(5) == 0, rng.below(3) == 0);
             (0..n)
                 .map(|k| {
-                    let a = k as f64 / n as f64 * std::f64::consts::TAU;
+                    let a = if tangled { rng.range(0.0, 1.0) } else { k as f64 / n as f64 } * std::f64::consts::TAU;
                     let d = r * rng.range(0.2, 1.0);
-                    [centre[0] + d * a.cos(), centre[1] + d * a.sin()]
+                    let v = [centre[0] + d * a.cos(), centre[1] + d * a.sin()];
+                    if on_centres {
+                        let cell = |v: f64, min: f64| ((v - min) / grid.cell_m).floor().clamp(0.0, 40.0) as usize;
+                        let c = grid.world_from_cell(cell(v[0], grid.min_x), cell(v[1], grid.min_y));
+                        [if rng.below(2) == 0 { c[0] } else { v[0] }, c[1]]
+                    } else if rng.below(300) == 0 {
+                        // Not a truth a reader accepts, but the fill must still agree.
+                        [[f64::NAN, f64::INFINITY, -f64::INFINITY][rng.below(3)], v[1]]
+                    } else {
+                        v
+                    }
                 })
                 .collect()
         };
         let mut obstacles_seen = 0;
-        for _ in 0..200 {
+        for _ in 0..400 {
             let obstacles: Vec<Polygon> = (0..1 + rng.below(4))
                 .map(|_| {
                     let centre = [rng.range(-8.0, 24.0), rng.range(-3.0, 21.0)];
