@@ -456,3 +456,70 @@ fn an_encrypted_zip_entry_is_named() {
     let e = assert_error(load(vec![f("d.zip", &z)]), ErrorKind::Corrupt, "d.zip entry \"d/n01.gpx\":");
     assert!(e.message.contains("encrypted"), "{e}");
 }
+
+/// A drill holds at most so many fixes, beacon events and scans (`formats::capacity`), counted
+/// over the open drill and every file added to it: the file whose row would pass the count is
+/// refused at that row's line, and the open drill is kept.
+#[test]
+fn the_row_past_what_a_drill_holds_refuses_its_file_at_its_line() {
+    use rescuemap::drill::{BeaconEvent, PositionFix, Scan};
+    use rescuemap::formats::capacity::{MAX_BEACON_EVENTS, MAX_FIXES, MAX_SCANS};
+    let base = load(vec![f("drill.json", MANIFEST)]).unwrap().drill;
+    let nmea = |body: String| format!("${body}*{:02X}\n", body.bytes().fold(0, |a, b| a ^ b));
+    let rmc = |s: usize| nmea(format!("GPRMC,09000{s}.00,A,3449.3560,N,13531.4160,E,0.0,0.0,031126,,,A"));
+    let gpx = r#"<?xml version="1.0"?>
+<gpx version="1.1" creator="t"><trk><trkseg>
+<trkpt lat="34.82" lon="135.52"><time>2026-11-03T09:00:00Z</time></trkpt>
+<trkpt lat="34.83" lon="135.53"><time>2026-11-03T09:00:01Z</time></trkpt>
+</trkseg></trk></gpx>"#;
+    let flaser: String = (0..2).map(|i| format!("FLASER 3 1.0 2.0 3.0 {i} 0 0 {i} 0 0 {i}.5 host {i}.5\n")).collect();
+    let scan_row = |t: usize| format!("{t},n01,0,0,0,-90,90,1 2 3");
+    let scans = format!(
+        "t,node,yaw_deg,pitch_deg,roll_deg,angle_min_deg,angle_step_deg,ranges\n{}\n{}\n",
+        scan_row(0),
+        scan_row(1)
+    );
+    let fix = PositionFix { t_s: 0.0, node: 0, xy: Some([1.0, 2.0]), indoor: false };
+    let mut full_of_fixes = base.clone();
+    full_of_fixes.fixes = vec![fix; MAX_FIXES - 1];
+    let refused = |open: &rescuemap::drill::Drill, name: &str, text: &str, line: u64, what: &str| {
+        let r = formats::add_files(open, vec![f(name, text)], &Limits::default());
+        let e = assert_error(r, ErrorKind::TooLarge, &format!("{name} line {line}: {what}"));
+        assert!(e.message.ends_with("more than a drill in this viewer holds"), "{e}");
+    };
+    // The open drill's fixes and the table's first row make the count; the second row passes it.
+    let fixes = format!("more than {MAX_FIXES} position fixes");
+    refused(&full_of_fixes, "positions.csv", "t,node,x,y,indoor\n0,n01,1,2,0\n1,n01,1,2,0\n", 3, &fixes);
+    refused(&full_of_fixes, "n01.gpx", gpx, 4, &fixes);
+    refused(&full_of_fixes, "n01.nmea", &(rmc(0) + &rmc(1)), 2, &fixes);
+    refused(&full_of_fixes, "walk.log", &flaser, 2, &fixes);
+    // One fewer fix in the drill: the same files are read.
+    full_of_fixes.fixes.pop();
+    for (name, text) in [("positions.csv", "t,node,x,y,indoor\n0,n01,1,2,0\n1,n01,1,2,0\n"), ("n01.gpx", gpx)] {
+        let l = formats::add_files(&full_of_fixes, vec![f(name, text)], &Limits::default()).unwrap();
+        assert_eq!(l.drill.fixes.len(), MAX_FIXES, "{name}");
+    }
+    drop(full_of_fixes);
+
+    let mut full_of_beacons = base.clone();
+    full_of_beacons.beacons = vec![BeaconEvent { t_ms: 0, sender: 0, seq: 0, receiver: None }; MAX_BEACON_EVENTS - 1];
+    let beacons = "t,sender,seq,receiver\n0,n01,0,\n0,n02,0,\n";
+    refused(&full_of_beacons, "beacons.csv", beacons, 3, &format!("more than {MAX_BEACON_EVENTS} beacon events"));
+    drop(full_of_beacons);
+
+    let mut full_of_scans = base.clone();
+    let scan = Scan {
+        t_s: 0.0,
+        node: 0,
+        yaw_rad: 0.0,
+        pitch_rad: 0.0,
+        roll_rad: 0.0,
+        angle_min_rad: 0.0,
+        angle_step_rad: 0.01,
+        ranges_m: vec![1.0].into(),
+        xy: None,
+    };
+    full_of_scans.scans = vec![scan; MAX_SCANS - 1];
+    refused(&full_of_scans, "scans.csv", &scans, 3, &format!("more than {MAX_SCANS} scans"));
+    refused(&full_of_scans, "walk.log", &flaser, 2, &format!("more than {MAX_SCANS} scans"));
+}

@@ -80,6 +80,11 @@ impl Assembly {
         }
     }
 
+    /// The position fixes read so far, in the drill and waiting for their origin.
+    pub fn fixes_held(&self) -> usize {
+        self.drill.fixes.len() + self.geo.len()
+    }
+
     fn known_nodes(&self) -> String {
         const SHOWN: usize = 8;
         let mut names: Vec<&str> = self.drill.nodes.iter().map(|n| n.name.as_str()).take(SHOWN).collect();

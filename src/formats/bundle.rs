@@ -13,15 +13,20 @@
 //!
 //! Changing the types of `src/drill.rs` changes the encoding: bump [`VERSION`] with them (a test
 //! reads a committed version-1 bundle to catch this). Decoding allocates only as the input
-//! actually holds data (postcard does not trust length prefixes for preallocation beyond the
-//! bytes left), inflation stops at [`MAX_INFLATED`], and the decoded drill is checked before
-//! use.
+//! actually holds data, inflation stops at [`MAX_INFLATED`], every list is refused at its length
+//! prefix when it is longer than a drill may hold ([`super::capacity`]) or, for the truth's rings
+//! and paths, shorter than one can be (so a byte of input never becomes tens of bytes of empty
+//! items), and the decoded drill is checked before use.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::io::{Read, Write};
+use std::marker::PhantomData;
 
+use serde::de::{Deserialize, Deserializer, SeqAccess, Visitor};
+
+use super::capacity;
 use super::error::{At, ErrorKind, FormatError};
-use crate::drill::{Drill, Ranges};
+use crate::drill::{BeaconEvent, Drill, DrillConfig, NodeInfo, Polygon, PositionFix, Ranges, Scan, Truth};
 
 pub const MAGIC: &[u8; 8] = b"RMAPDRL\0";
 /// The newest bundle format this build writes and reads.
@@ -57,15 +62,166 @@ pub fn write(d: &Drill) -> Vec<u8> {
     }
 }
 
-/// A drill's fields in encoding order, with each scan's ranges left out.
-#[derive(serde::Serialize, serde::Deserialize)]
+/// A drill's fields in encoding order, with each scan's ranges left out: what is written.
+#[derive(serde::Serialize)]
 struct Shell<'a> {
-    config: std::borrow::Cow<'a, crate::drill::DrillConfig>,
-    nodes: std::borrow::Cow<'a, [crate::drill::NodeInfo]>,
-    fixes: std::borrow::Cow<'a, [crate::drill::PositionFix]>,
-    beacons: std::borrow::Cow<'a, [crate::drill::BeaconEvent]>,
+    config: &'a DrillConfig,
+    nodes: &'a [NodeInfo],
+    fixes: &'a [PositionFix],
+    beacons: &'a [BeaconEvent],
     scans: Vec<ScanShell>,
-    truth: Option<std::borrow::Cow<'a, crate::drill::Truth>>,
+    truth: Option<&'a Truth>,
+}
+
+/// What is read: the same fields in the same encoding, every list bounded. `S` is a version-2
+/// [`ScanShell`] or a version-1 [`Scan`] with its ranges in place.
+#[derive(serde::Deserialize)]
+struct Incoming<S> {
+    config: DrillConfig,
+    nodes: Bounded<NodeInfo, Nodes>,
+    fixes: Bounded<PositionFix, Fixes>,
+    beacons: Bounded<BeaconEvent, Beacons>,
+    scans: Bounded<S, Scans>,
+    truth: Option<IncomingTruth>,
+}
+
+/// [`Truth`] as read: rings of at least 3 points and paths of at least 2, as in `truth.geojson`.
+#[derive(serde::Deserialize)]
+struct IncomingTruth {
+    obstacles: Vec<IncomingPolygon>,
+    paths: Vec<Bounded<[f64; 2], Path>>,
+}
+
+#[derive(serde::Deserialize)]
+struct IncomingPolygon {
+    exterior: Bounded<[f64; 2], Ring>,
+    holes: Vec<Bounded<[f64; 2], Ring>>,
+}
+
+impl IncomingTruth {
+    fn into_truth(self) -> Truth {
+        Truth {
+            obstacles: self
+                .obstacles
+                .into_iter()
+                .map(|p| Polygon { exterior: p.exterior.0, holes: p.holes.into_iter().map(|h| h.0).collect() })
+                .collect(),
+            paths: self.paths.into_iter().map(|p| p.0).collect(),
+        }
+    }
+}
+
+impl<S> Incoming<S> {
+    /// The drill, with each scan made by `scan` (which may fail, naming the scan).
+    fn into_drill<E>(self, scan: impl FnMut((usize, S)) -> Result<Scan, E>) -> Result<Drill, E> {
+        Ok(Drill {
+            config: self.config,
+            nodes: self.nodes.0,
+            fixes: self.fixes.0,
+            beacons: self.beacons.0,
+            scans: self.scans.0.into_iter().enumerate().map(scan).collect::<Result<_, _>>()?,
+            truth: self.truth.map(IncomingTruth::into_truth),
+        })
+    }
+}
+
+/// How many items a list of a bundle may have.
+trait Bound {
+    const MIN: usize = 0;
+    const MAX: usize = usize::MAX;
+    /// The items, plural ("nodes").
+    const WHAT: &'static str;
+}
+
+enum Nodes {}
+impl Bound for Nodes {
+    const MAX: usize = capacity::MAX_NODES;
+    const WHAT: &'static str = "nodes";
+}
+
+enum Fixes {}
+impl Bound for Fixes {
+    const MAX: usize = capacity::MAX_FIXES;
+    const WHAT: &'static str = "position fixes";
+}
+
+enum Beacons {}
+impl Bound for Beacons {
+    const MAX: usize = capacity::MAX_BEACON_EVENTS;
+    const WHAT: &'static str = "beacon events";
+}
+
+enum Scans {}
+impl Bound for Scans {
+    const MAX: usize = capacity::MAX_SCANS;
+    const WHAT: &'static str = "scans";
+}
+
+enum Ring {}
+impl Bound for Ring {
+    const MIN: usize = 3;
+    const WHAT: &'static str = "points in a truth ring";
+}
+
+enum Path {}
+impl Bound for Path {
+    const MIN: usize = 2;
+    const WHAT: &'static str = "points in a truth path";
+}
+
+thread_local! {
+    /// Why the last bounded list was refused: postcard keeps only that the decoder reported an
+    /// error of its own, so the reason travels here to the message.
+    static REFUSED: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// A list of a bundle, refused by its length when it has fewer than `B::MIN` or more than
+/// `B::MAX` items: at its prefix, before any item is allocated, when the input holds as many
+/// bytes as it declares items (postcard does not pass a length on otherwise, and the list then
+/// runs out of input or passes the bound as it is read).
+struct Bounded<T, B>(Vec<T>, PhantomData<B>);
+
+impl<'de, T: Deserialize<'de>, B: Bound> Deserialize<'de> for Bounded<T, B> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Items<T, B>(PhantomData<(T, B)>);
+        impl<'de, T: Deserialize<'de>, B: Bound> Visitor<'de> for Items<T, B> {
+            type Value = Bounded<T, B>;
+
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(f, "a list of {}", B::WHAT)
+            }
+
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let refuse = |n: usize| {
+                    let why = if n > B::MAX {
+                        capacity::too_many(B::WHAT, B::MAX)
+                    } else {
+                        format!("{n} {}, fewer than {}", B::WHAT, B::MIN)
+                    };
+                    REFUSED.with(|r| *r.borrow_mut() = Some(why.clone()));
+                    <A::Error as serde::de::Error>::custom(why)
+                };
+                let declared = seq.size_hint();
+                if let Some(n) = declared.filter(|n| !(B::MIN..=B::MAX).contains(n)) {
+                    return Err(refuse(n));
+                }
+                // At most a mebibyte ahead of the items actually read.
+                let ahead = (1 << 20) / std::mem::size_of::<T>().max(1);
+                let mut items = Vec::with_capacity(declared.unwrap_or(0).min(ahead));
+                while let Some(item) = seq.next_element()? {
+                    if items.len() == B::MAX {
+                        return Err(refuse(B::MAX + 1));
+                    }
+                    items.push(item);
+                }
+                if items.len() < B::MIN {
+                    return Err(refuse(items.len()));
+                }
+                Ok(Bounded(items, PhantomData))
+            }
+        }
+        deserializer.deserialize_seq(Items(PhantomData))
+    }
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -82,12 +238,11 @@ struct ScanShell {
 
 impl<'a> Shell<'a> {
     fn of(d: &'a Drill) -> Shell<'a> {
-        use std::borrow::Cow::Borrowed;
         Shell {
-            config: Borrowed(&d.config),
-            nodes: Borrowed(&d.nodes),
-            fixes: Borrowed(&d.fixes),
-            beacons: Borrowed(&d.beacons),
+            config: &d.config,
+            nodes: &d.nodes,
+            fixes: &d.fixes,
+            beacons: &d.beacons,
             scans: d
                 .scans
                 .iter()
@@ -102,7 +257,7 @@ impl<'a> Shell<'a> {
                     xy: s.xy,
                 })
                 .collect(),
-            truth: d.truth.as_ref().map(Borrowed),
+            truth: d.truth.as_ref(),
         }
     }
 }
@@ -201,22 +356,27 @@ fn decode_postcard<T: serde::de::DeserializeOwned>(
 ) -> Result<(T, usize), FormatError> {
     let pos = Cell::new(0usize);
     let mut de = postcard::Deserializer::from_flavor(Counting { data: body, pos: &pos });
+    REFUSED.with(|r| r.borrow_mut().take());
     let decoded = T::deserialize(&mut de);
     let at = At::Byte((offset + pos.get()) as u64);
-    let value = decoded.map_err(|e| match e {
-        postcard::Error::DeserializeUnexpectedEnd => FormatError::new(
+    let value = decoded.map_err(|e| match (e, REFUSED.with(|r| r.borrow_mut().take())) {
+        (postcard::Error::DeserializeUnexpectedEnd, _) => FormatError::new(
             name,
             at.clone(),
             ErrorKind::Truncated,
             format!("the file ends inside the {what} (truncated download or copy?)"),
         ),
-        e => FormatError::new(name, at.clone(), ErrorKind::Corrupt, format!("damaged {what}: {e}")),
+        (postcard::Error::SerdeDeCustom, Some(why)) => {
+            FormatError::new(name, at.clone(), ErrorKind::Corrupt, format!("the {what} hold {why}"))
+        }
+        (e, _) => FormatError::new(name, at.clone(), ErrorKind::Corrupt, format!("damaged {what}: {e}")),
     })?;
     Ok((value, pos.get()))
 }
 
 fn decode_v1(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
-    let (drill, used): (Drill, usize) = decode_postcard(name, body, HEADER_LEN, "drill data")?;
+    let (incoming, used): (Incoming<Scan>, usize) = decode_postcard(name, body, HEADER_LEN, "drill data")?;
+    let drill = incoming.into_drill(|(_, s)| Ok::<_, FormatError>(s))?;
     let left = body.len() - used.min(body.len());
     if left > 0 {
         return Err(FormatError::new(
@@ -253,15 +413,14 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
             format!("the drill inflates to more than {} bytes, more than this viewer holds", MAX_INFLATED),
         ));
     }
-    let (shell, used): (Shell<'static>, usize) = decode_postcard(name, &inflated, 0, "drill data")?;
+    let (incoming, used): (Incoming<ScanShell>, usize) = decode_postcard(name, &inflated, 0, "drill data")?;
     // The scans' ranges stay in the inflated buffer, which they share (without the part the
     // drill's other fields were decoded from).
     inflated.drain(..used.min(inflated.len()));
     inflated.shrink_to_fit();
     let inflated = std::sync::Arc::new(inflated);
     let mut pos = 0;
-    let mut scans = Vec::with_capacity(shell.scans.len().min(inflated.len()));
-    for (i, s) in shell.scans.into_iter().enumerate() {
+    let drill = incoming.into_drill(|(i, s)| {
         let ranges_m = Ranges::parse(&inflated, &mut pos).ok_or_else(|| {
             FormatError::new(
                 name,
@@ -270,7 +429,7 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
                 format!("the ranges of scan {i} are damaged (inflated byte {})", used + pos),
             )
         })?;
-        scans.push(crate::drill::Scan {
+        Ok(Scan {
             t_s: s.t_s,
             node: s.node,
             yaw_rad: s.yaw_rad,
@@ -280,8 +439,8 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
             angle_step_rad: s.angle_step_rad,
             ranges_m,
             xy: s.xy,
-        });
-    }
+        })
+    })?;
     if pos != inflated.len() {
         return Err(FormatError::new(
             name,
@@ -290,14 +449,7 @@ fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
             format!("{} unexpected bytes after the drill data", inflated.len() - pos),
         ));
     }
-    Ok(Drill {
-        config: shell.config.into_owned(),
-        nodes: shell.nodes.into_owned(),
-        fixes: shell.fixes.into_owned(),
-        beacons: shell.beacons.into_owned(),
-        scans,
-        truth: shell.truth.map(|t| t.into_owned()),
-    })
+    Ok(drill)
 }
 
 #[cfg(test)]
@@ -368,6 +520,68 @@ mod tests {
         assert_eq!(e.at, At::Byte(b.len() as u64 - 3));
         assert_eq!(read("d.rmap", b"PK\x03\x04").unwrap_err().kind, ErrorKind::Corrupt);
         assert_eq!(read("d.rmap", b"RMAP").unwrap_err().kind, ErrorKind::Truncated);
+    }
+
+    /// A bundle of `version` whose drill data are `parts` one after the other (compressed for
+    /// version 2): the manifest values first, then the lists as they are encoded.
+    fn bundle_of(version: u16, parts: &[&[u8]]) -> Vec<u8> {
+        let data = parts.concat();
+        let mut out = MAGIC.to_vec();
+        out.extend_from_slice(&version.to_le_bytes());
+        if version == 1 {
+            out.extend_from_slice(&data);
+            return out;
+        }
+        let mut z = flate2::write::ZlibEncoder::new(out, flate2::Compression::new(6));
+        z.write_all(&data).unwrap();
+        z.finish().unwrap()
+    }
+
+    fn varint(n: usize) -> Vec<u8> {
+        postcard::to_allocvec(&(n as u64)).unwrap()
+    }
+
+    #[test]
+    fn lists_longer_or_shorter_than_a_drill_holds_are_refused_at_their_length() {
+        let config = postcard::to_allocvec(&DrillConfig::default()).unwrap();
+        let node = postcard::to_allocvec(&NodeInfo { name: "n01".into(), lrs: false }).unwrap();
+        let (none, one) = (varint(0), varint(1));
+        let point = postcard::to_allocvec(&[1.0f64, 2.0]).unwrap();
+        for version in [1, 2] {
+            // (the encoded lists after the manifest values, where decoding must stop, the reason)
+            let too_many = |n: usize| varint(n + 1);
+            let (nodes, fixes) = (too_many(capacity::MAX_NODES), too_many(capacity::MAX_FIXES));
+            let (beacons, scans) = (too_many(capacity::MAX_BEACON_EVENTS), too_many(capacity::MAX_SCANS));
+            // One node, no measurements, and a truth that begins with `t`.
+            let before_truth = [&one[..], &node, &none, &none, &none, &[1]].concat();
+            let truth = |t: &[&[u8]]| [&before_truth[..], &t.concat()].concat();
+            let cases: Vec<(Vec<u8>, usize, &str)> = vec![
+                (nodes.clone(), nodes.len(), "more than 65536 nodes, more than a drill in this viewer holds"),
+                ([&one[..], &node, &fixes].concat(), 1 + node.len() + fixes.len(), "more than 10000000 position fixes"),
+                ([&none[..], &none, &beacons].concat(), 2 + beacons.len(), "more than 20000000 beacon events"),
+                ([&none[..], &none, &none, &scans].concat(), 3 + scans.len(), "more than 4000000 scans"),
+                // No obstacles, one path of one point; one obstacle whose outline has two.
+                (truth(&[&none, &one, &one, &point]), before_truth.len() + 3, "1 points in a truth path, fewer than 2"),
+                (
+                    truth(&[&one, &varint(2), &point, &point]),
+                    before_truth.len() + 2,
+                    "2 points in a truth ring, fewer than 3",
+                ),
+            ];
+            // Postcard passes a list's length on only when as many bytes follow: the padding
+            // makes every length one the decoder could believe.
+            let padding = vec![0; capacity::MAX_BEACON_EVENTS + 2];
+            for (lists, stop, why) in cases {
+                let e = read("d.rmap", &bundle_of(version, &[&config, &lists, &padding])).unwrap_err();
+                let header = if version == 1 { HEADER_LEN } else { 0 };
+                let at = At::Byte((header + config.len() + stop) as u64);
+                assert_eq!((e.kind, &e.at), (ErrorKind::Corrupt, &at), "version {version}: {e}");
+                assert!(e.to_string().contains(&format!("the drill data hold {why}")), "{e}");
+            }
+            // A path of two points is a truth.
+            let d = read("d.rmap", &bundle_of(version, &[&config, &truth(&[&none, &one, &varint(2), &point, &point])]));
+            assert_eq!(d.unwrap().truth.unwrap().paths, vec![vec![[1.0, 2.0], [1.0, 2.0]]]);
+        }
     }
 
     #[test]

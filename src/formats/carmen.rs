@@ -13,6 +13,7 @@
 //! [`MAX_STEP_BACK_S`] is kept (the drill is sorted afterwards), a larger one is a bad line.
 
 use super::assembly::Assembly;
+use super::capacity;
 use super::error::{ErrorKind, FormatError, RowCheck};
 use super::text;
 use super::unpack::InFile;
@@ -171,6 +172,8 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
     let mut bad_odom: Vec<FormatError> = Vec::new();
     let mut ignored: std::collections::BTreeMap<String, usize> = Default::default();
     let mut t0: Option<f64> = None;
+    // Every scan and every pose becomes a position fix.
+    let (fixes_held, scans_held) = (asm.fixes_held(), asm.drill.scans.len());
     for l in text::lines(&file.bytes) {
         let t = match l.text {
             Ok(t) if text::is_blank_or_comment(t) => continue,
@@ -199,6 +202,14 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                 };
                 match parsed {
                     Ok(s) => {
+                        capacity::check(name, l.number, scans_held + scans.len(), capacity::MAX_SCANS, "scans")?;
+                        capacity::check(
+                            name,
+                            l.number,
+                            fixes_held + scans.len(),
+                            capacity::MAX_FIXES,
+                            "position fixes",
+                        )?;
                         t0.get_or_insert(s.pose.t_raw);
                         scans.push((l.number, s));
                     }
@@ -207,6 +218,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
             }
             "ODOM" if !too_long => match odom(&tokens) {
                 Ok(p) => {
+                    capacity::check(name, l.number, fixes_held + odoms.len(), capacity::MAX_FIXES, "position fixes")?;
                     t0.get_or_insert(p.t_raw);
                     odoms.push((l.number, p));
                 }

@@ -21,7 +21,8 @@ const FIRST_PLACES: usize = 3;
 pub enum ErrorKind {
     /// The file has no content at all.
     Empty,
-    /// More bytes than [`super::Limits`] allow, before or after decompression.
+    /// More bytes than [`super::Limits`] allow, before or after decompression, or more
+    /// measurements than a drill holds ([`super::capacity`]).
     TooLarge,
     /// A header line (or a file's opening) is not the one the format requires.
     Header,

@@ -14,6 +14,7 @@ use chrono::{Datelike, NaiveDate, NaiveTime, Timelike};
 use nmea::sentences::rmc::RmcStatusOfFix;
 
 use super::assembly::{Assembly, GeoFix};
+use super::capacity;
 use super::error::{ErrorKind, FormatError, RowCheck};
 use super::unpack::InFile;
 use super::{rfc3339, text, wgs84};
@@ -153,7 +154,10 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
             }
         };
         match sentence {
-            Some(s) => sentences.push(s),
+            Some(s) => {
+                capacity::check(name, l.number, sentences.len(), capacity::MAX_FIXES, "GGA and RMC sentences")?;
+                sentences.push(s);
+            }
             None if !valid => without_fix += 1,
             None => check.skip_line(bad(format!("{kind} sentence with a fix but without a time")), l.terminated),
         }
@@ -177,6 +181,7 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
     };
     let node = asm.file_node(name, file.stem(), false)?;
     let mut geo = Vec::new();
+    let held = asm.fixes_held();
     let mut last: Option<(f64, u64)> = None;
     for (s, day) in sentences.iter().zip(days) {
         let unix_s = day as f64 * DAY_S + s.time_of_day_s;
@@ -203,6 +208,7 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
             _ => {}
         }
         last = Some((unix_s, s.line));
+        capacity::check(name, s.line, held + geo.len(), capacity::MAX_FIXES, "position fixes")?;
         geo.push(GeoFix::gps(name, node, unix_s, lat, lon));
     }
     check.finish(&mut asm.warnings)?;

@@ -14,6 +14,7 @@ use xml::common::{Position, TextPosition};
 use xml::reader::{ErrorKind as XmlErrorKind, EventReader, ParserConfig, XmlEvent};
 
 use super::assembly::{Assembly, GeoFix};
+use super::capacity;
 use super::error::{ErrorKind, FormatError, RowCheck};
 use super::unpack::InFile;
 use super::{rfc3339, text, wgs84};
@@ -110,6 +111,7 @@ fn read_points(file: &str, bytes: &[u8]) -> Result<Vec<RawPoint>, FormatError> {
                 }
                 followed = depth;
                 if depth == POINT_DEPTH {
+                    capacity::check(file, line, points.len(), capacity::MAX_FIXES, "track points")?;
                     let attr = |n: &str| attributes.iter().find(|a| a.name.local_name == n).map(|a| a.value.clone());
                     point = Some(RawPoint { line, lat: attr("lat"), lon: attr("lon"), time: None });
                 } else if depth == TIME_DEPTH
@@ -216,6 +218,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
     let mut without_time = 0usize;
     let mut last: Option<f64> = None;
     let mut geo = Vec::new();
+    let held = asm.fixes_held();
     for p in &points {
         let Some((time_line, time)) = &p.time else {
             without_time += 1;
@@ -241,6 +244,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
             continue;
         }
         last = Some(unix_s);
+        capacity::check(name, p.line, held + geo.len(), capacity::MAX_FIXES, "position fixes")?;
         geo.push(GeoFix::gps(name, node, unix_s, lat, lon));
     }
     check.finish(&mut asm.warnings)?;

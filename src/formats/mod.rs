@@ -13,6 +13,7 @@
 
 mod assembly;
 pub mod bundle;
+pub mod capacity;
 mod carmen;
 mod error;
 pub mod folder;

@@ -7,6 +7,7 @@
 //! refused only when more than 10 % of its rows are bad.
 
 use super::assembly::{Assembly, GeoFix, GeoTime};
+use super::capacity;
 use super::error::{ErrorKind, FormatError, RowCheck};
 use super::text;
 use super::unpack::InFile;
@@ -28,7 +29,8 @@ pub const SCANS_HEADER_POSE: [&str; 10] =
     ["t", "node", "yaw_deg", "pitch_deg", "roll_deg", "angle_min_deg", "angle_step_deg", "ranges", "x", "y"];
 
 /// Reads the header of a table and hands every data row (line number, fields) to `row`,
-/// which returns `Err` to skip the row.
+/// which returns `Err` to skip the row, or an error of [`ErrorKind::TooLarge`] to refuse the
+/// file (a row past what a drill holds).
 fn each_row(
     file: &InFile,
     accepted: &[&[&str]],
@@ -94,8 +96,10 @@ fn each_row(
         } else {
             row(layout, l.number, &text::fields(t))
         };
-        if let Err(e) = result {
-            check.skip_line(e, l.terminated);
+        match result {
+            Err(e) if e.kind == ErrorKind::TooLarge => return Err(e),
+            Err(e) => check.skip_line(e, l.terminated),
+            Ok(()) => {}
         }
     }
     check.finish(warnings)
@@ -155,6 +159,7 @@ pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), Fo
     let mut fixes = Vec::new();
     let mut geo = Vec::new();
     let mut warnings = Vec::new();
+    let held = asm.fixes_held();
     let accepted: [&[&str]; 2] = [&POSITIONS_XY, &POSITIONS_LATLON];
     each_row(
         file,
@@ -189,6 +194,7 @@ pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), Fo
                 ));
             }
             clock.check(&name, line, node, id, t_s)?;
+            capacity::check(&name, line, held + fixes.len() + geo.len(), capacity::MAX_FIXES, "position fixes")?;
             match (layout, xy) {
                 (1, Some([lat_deg, lon_deg])) => geo.push(GeoFix {
                     file: name.clone(),
@@ -217,6 +223,7 @@ pub(crate) fn read_beacons(file: &InFile, asm: &mut Assembly) -> Result<(), Form
     let index = asm.node_index();
     let mut events = Vec::new();
     let mut warnings = Vec::new();
+    let held = asm.drill.beacons.len();
     each_row(
         file,
         &[&BEACONS_HEADER],
@@ -241,6 +248,7 @@ pub(crate) fn read_beacons(file: &InFile, asm: &mut Assembly) -> Result<(), Form
                 None => (*sender, sender_id),
             };
             clock.check(&name, line, clock_name, clock_id, t_ms as f64 / 1000.0)?;
+            capacity::check(&name, line, held + events.len(), capacity::MAX_BEACON_EVENTS, "beacon events")?;
             events.push(BeaconEvent { t_ms, sender: sender_id, seq, receiver: receiver_id });
             Ok(())
         },
@@ -282,6 +290,7 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
     let mut scans = Vec::new();
     let mut warnings = Vec::new();
     let mut without_scanner: Vec<NodeId> = Vec::new();
+    let held = asm.drill.scans.len();
     each_row(
         file,
         &[&SCANS_HEADER, &SCANS_HEADER_POSE],
@@ -310,6 +319,7 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
                     ));
                 }
             };
+            capacity::check(&name, line, held + scans.len(), capacity::MAX_SCANS, "scans")?;
             let t_s = text::parse_f64(&name, line, "t", t)?;
             let id = asm.row_node(&index, &name, line, "node", node)?;
             let deg = |col: &str, v: &str| text::parse_f64(&name, line, col, v);
