@@ -30,6 +30,9 @@ pub fn simulate(scenario: &Path, out: &Path, seed: u64, duration_s: Option<f64>,
         sc.sensors.lrs.rate_hz = hz;
     }
     let drill = crate::sim::simulate(&sc, seed).with_context(|| format!("simulating {}", scenario.display()))?;
+    if let Some(why) = formats::capacity::passed(&drill) {
+        bail!("{}: the simulated drill has {why} (shorten duration_s or lower the rates)", scenario.display());
+    }
     write_folder(&drill, out)?;
     eprintln!(
         "{}: {} nodes, {} fixes, {} beacon events, {} scans, {:.0} s → {}",

@@ -9,7 +9,7 @@
 //! kind at its count stays under 500 MB.
 
 use super::error::{ErrorKind, FormatError};
-use crate::drill::NodeId;
+use crate::drill::{Drill, NodeId};
 
 /// Every node id fits a [`NodeId`].
 pub const MAX_NODES: usize = NodeId::MAX as usize + 1;
@@ -29,4 +29,34 @@ pub fn too_many(what: &str, max: usize) -> String {
 /// (those already read, from this file and the ones before it).
 pub(crate) fn check(file: &str, line: u64, held: usize, max: usize, what: &str) -> Result<(), FormatError> {
     if held < max { Ok(()) } else { Err(FormatError::line(file, line, ErrorKind::TooLarge, too_many(what, max))) }
+}
+
+/// The first count `d` passes, as "4000001 scans, more than the 4000000 …", for writers: a drill
+/// made here (a simulation) is not written when the readers would refuse it.
+pub fn passed(d: &Drill) -> Option<String> {
+    [
+        (d.nodes.len(), MAX_NODES, "nodes"),
+        (d.fixes.len(), MAX_FIXES, "position fixes"),
+        (d.beacons.len(), MAX_BEACON_EVENTS, "beacon events"),
+        (d.scans.len(), MAX_SCANS, "scans"),
+    ]
+    .into_iter()
+    .find(|(n, max, _)| n > max)
+    .map(|(n, max, what)| format!("{n} {what}, more than the {max} a drill in this viewer holds"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drill::NodeInfo;
+
+    #[test]
+    fn the_first_count_a_drill_passes_is_named() {
+        let mut d = Drill::default();
+        assert_eq!(passed(&d), None);
+        d.nodes = vec![NodeInfo { name: String::new(), lrs: false }; MAX_NODES];
+        assert_eq!(passed(&d), None);
+        d.nodes.push(NodeInfo { name: String::new(), lrs: false });
+        assert_eq!(passed(&d).as_deref(), Some("65537 nodes, more than the 65536 a drill in this viewer holds"));
+    }
 }
