@@ -7,6 +7,7 @@
 
 use egui_kittest::Harness;
 use rescuemap::app::ViewerApp;
+use rescuemap::app::command::Command;
 use rescuemap::app::settings::Settings;
 use rescuemap::sim::{Scenario, simulate};
 use std::time::Instant;
@@ -24,11 +25,34 @@ fn main() {
     scenario.sensors.lrs.rate_hz = 40.0;
     let drill = simulate(&scenario, 1).unwrap_or_else(|e| panic!("{e}"));
     let scans = drill.scans.len();
-    let app = ViewerApp::with_settings(Settings::default(), Some(("heavy".into(), drill)));
+    // The drill arrives as a user's file would: its bundle, read a slice a frame.
+    let bundle = rescuemap::formats::bundle::write(&drill);
+    let bytes = bundle.len();
+    let app = ViewerApp::with_settings(Settings::default(), None);
     let mut h = Harness::builder()
         .with_size([1280.0, 800.0])
         .with_step_dt(1.0 / 60.0)
         .build_ui_state(|ui, app: &mut ViewerApp| app.show_ui(ui), app);
+    h.state_mut().push(Command::OpenFiles(vec![("heavy.rmap".to_string(), bundle)]));
+    let start = Instant::now();
+    let mut reading = Vec::new();
+    while h.state().session().is_none() && h.state().error().is_none() && reading.len() < 1_000_000 {
+        let t = Instant::now();
+        h.step();
+        reading.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    assert!(h.state().error().is_none(), "{:?}", h.state().error());
+    let read_s = start.elapsed().as_secs_f64();
+    println!(
+        "\n### viewer: the heavy drill's bundle ({bytes} bytes) read while drawing\n\n\
+         {} frames in {read_s:.2} s until the drill opened (the last one opens it: windows, truth).\n\n\
+         | per frame | p50 ms | p95 ms | max ms |\n| --- | --- | --- | --- |\n\
+         | whole frame | {:.2} | {:.2} | {:.2} |\n",
+        reading.len(),
+        percentile(&reading, 0.5),
+        percentile(&reading, 0.95),
+        percentile(&reading, 1.0),
+    );
     let start = Instant::now();
     let mut frames = Vec::new();
     let (mut ingest, mut ui) = (Vec::new(), Vec::new());

@@ -536,3 +536,75 @@ fn a_link_to_a_node_far_off_the_site_is_drawn() {
     let shapes = h.output().shapes.len();
     assert!(shapes < 5000, "{shapes} shapes");
 }
+
+#[test]
+fn a_dropped_bundle_is_read_across_frames_with_its_progress() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    let bytes = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("sample-logs/field-a.rmap")).unwrap();
+    let expected = rescuemap::formats::load_files(vec![("field-a.rmap".into(), bytes.clone())], &Default::default());
+    // One slice of a quarter MiB a frame: the 2.6 MB bundle takes about ten.
+    h.state_mut().limit_steps_per_frame(1);
+    h.input_mut().dropped_files = vec![dropped("field-a.rmap", bytes)];
+    let mut shown = Vec::new();
+    for _ in 0..100 {
+        h.step();
+        if h.state().session().is_some_and(|s| s.name == "field-a") {
+            break;
+        }
+        if let Some(node) = h.query_by_label_contains("Reading field-a.rmap…") {
+            shown.push(node.accesskit_node().label().unwrap_or_default().to_string());
+        }
+    }
+    // The percentages shown, frame after frame, only grow.
+    assert!(shown.len() >= 5, "{shown:?}");
+    let percent =
+        |s: &String| s.split('…').nth(1).and_then(|p| p.trim().trim_end_matches('%').trim().parse::<f32>().ok());
+    let values: Vec<f32> = shown.iter().filter_map(percent).collect();
+    assert_eq!(values.len(), shown.len(), "{shown:?}");
+    assert!(values.windows(2).all(|w| w[0] <= w[1]), "{values:?}");
+    // The drill is the one the readers give at once, and the one watched before stays until then.
+    assert_eq!(h.state().session().unwrap().drill, expected.unwrap().drill);
+}
+
+#[test]
+fn added_files_keep_the_window_the_view_and_the_warnings() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    h.state_mut().push(Command::Time(TimeCommand::Seek(20)));
+    h.state_mut().push(Command::Pin(Some(5)));
+    h.run_steps(2);
+    let view = h.state().session().map(|s| s.config().grid);
+    let log: String = (0..6).map(|i| format!("FLASER 3 1.0 2.0 3.0 {i} 0 0 {i} 0 0 {i}.5 host {i}.5\n")).collect();
+    // The viewer's setting that adds logs to the open drill rather than opening them alone.
+    h.state_mut().push(Command::SetAddToOpen(true));
+    h.state_mut().push(Command::OpenFiles(vec![("walk.log".to_string(), log.into_bytes())]));
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.session().unwrap().drill.nodes.len(), 4);
+    assert_eq!(app.session().map(|s| s.config().grid), view);
+    assert_eq!((app.time().window(), app.time().following()), (20, false));
+    assert!(app.warnings().iter().any(|w| w.contains("new node \"walk\"")), "{:?}", app.warnings());
+}
+
+#[test]
+fn cancel_brings_back_the_drill_with_the_method_chosen_meanwhile() {
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    h.state_mut().limit_steps_per_frame(10);
+    h.input_mut().dropped_files = vec![dropped("long.rmap", rescuemap::formats::bundle::write(&long_walk(20_000)))];
+    for _ in 0..20 {
+        h.step();
+        if h.state().session().is_some_and(|s| s.name == "long walk") {
+            break;
+        }
+    }
+    h.state_mut().push(Command::SelectMethod(Method::Empirical));
+    h.run_steps(2);
+    h.get_by_label("Cancel").click();
+    settle(&mut h);
+    let s = h.state().session().unwrap();
+    assert_eq!(s.drill.nodes.len(), 3);
+    assert_eq!(s.done(Method::Empirical), s.total());
+    assert_eq!(h.state().shown().map(|(m, _, _)| m), Some(Method::Empirical));
+}

@@ -112,6 +112,18 @@ impl Intake {
 
 #[cfg(not(target_arch = "wasm32"))]
 fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<Delivery>) {
+    // Files together past the limit are refused by their size before any is read, as in the
+    // browser (a folder's files are counted, and refused, as the folder is read).
+    let names: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
+    let sizes = files.iter().zip(&names).map(|(f, n)| {
+        let meta = std::fs::metadata(f.path()).ok().filter(|m| m.is_file());
+        (n.as_str(), meta.map_or(0, |m| m.len()))
+    });
+    if let Some(refused) = refused_by_size(sizes) {
+        let _ = tx.send(refused);
+        ctx.request_repaint();
+        return;
+    }
     let mut out = Vec::new();
     let mut failed = None;
     for f in &files {

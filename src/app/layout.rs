@@ -162,7 +162,11 @@ fn progress_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Command>) 
     let loading = app.loading();
     let (text, fraction) = if app.intake.waiting() {
         (format!("Reading {}…", app.intake.reading()), 0.0)
-    } else if app.busy() && app.session.as_ref().is_none_or(|s| !s.busy()) {
+    } else if let Some(fraction) = app.reading.as_ref().and_then(|(l, _)| l.progress()) {
+        let names = app.reading.as_ref().map(|(_, n)| n.join(", ")).unwrap_or_default();
+        (format!("Reading {names}… {:.0} %", fraction * 100.0), fraction)
+    } else if app.reading_files() {
+        // Files waiting for their turn, or read in one step: they come before any fusing.
         ("Reading and checking the files…".to_string(), 0.0)
     } else if let Some(s) = app.session.as_ref().filter(|s| s.busy()) {
         let m = s

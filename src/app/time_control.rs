@@ -28,6 +28,9 @@ pub enum TimeCommand {
     Start,
     /// Jump to the newest window and follow it while windows are added.
     End,
+    /// Follow the newest window until window k is there, then stay on it: a drill fused again
+    /// after files were added to it comes back to where it was watched.
+    FollowUntil(usize),
     SetSpeed(f64),
     SetLoop(bool),
 }
@@ -57,6 +60,8 @@ pub struct TimeControl {
     speed: f64,
     looping: bool,
     follow: bool,
+    /// Where following stops ([`TimeCommand::FollowUntil`]).
+    follow_until: Option<usize>,
     /// The fraction of a window that playback has accumulated.
     carry: f64,
 }
@@ -72,6 +77,7 @@ impl TimeControl {
             speed: DEFAULT_SPEED,
             looping: playback.looping,
             follow: true,
+            follow_until: None,
             carry: 0.0,
         };
         t.apply(TimeCommand::SetSpeed(playback.speed));
@@ -120,11 +126,22 @@ impl TimeControl {
         self.available = available.min(self.total);
         if self.follow {
             self.window = self.last();
+            if let Some(k) = self.follow_until
+                && self.window >= k
+            {
+                self.window = k;
+                self.follow = false;
+                self.follow_until = None;
+            }
         }
         self.window = self.window.min(self.last());
     }
 
     pub fn apply(&mut self, command: TimeCommand) {
+        // Any other command is the user's: the clock goes where it says.
+        if !matches!(command, TimeCommand::FollowUntil(_) | TimeCommand::SetSpeed(_) | TimeCommand::SetLoop(_)) {
+            self.follow_until = None;
+        }
         match command {
             TimeCommand::Play => {
                 if !self.looping && self.window >= self.total.saturating_sub(1) {
@@ -162,6 +179,11 @@ impl TimeControl {
                 }
             }
             TimeCommand::SetLoop(on) => self.looping = on,
+            TimeCommand::FollowUntil(k) => {
+                self.follow = true;
+                self.follow_until = Some(k);
+                self.set_available(self.available);
+            }
         }
     }
 
@@ -205,6 +227,28 @@ mod tests {
         let mut t = TimeControl::new(total, PlaybackSettings { speed: 1.0, looping: false });
         t.set_available(total);
         t
+    }
+
+    #[test]
+    fn follows_a_refusing_drill_back_to_where_it_was() {
+        let mut t = TimeControl::new(600, PlaybackSettings::default());
+        t.apply(TimeCommand::FollowUntil(300));
+        t.set_available(10);
+        assert_eq!((t.window(), t.following()), (9, true));
+        t.set_available(400);
+        assert_eq!((t.window(), t.following()), (300, false));
+        t.set_available(600);
+        assert_eq!(t.window(), 300);
+        // Moving meanwhile is the user's choice: following stops where it is told.
+        t.apply(TimeCommand::FollowUntil(500));
+        let mut t2 = TimeControl::new(600, PlaybackSettings::default());
+        t2.apply(TimeCommand::FollowUntil(500));
+        t2.set_available(100);
+        t2.apply(TimeCommand::End);
+        t2.set_available(600);
+        assert_eq!((t2.window(), t2.following()), (599, true));
+        // Already there: it stops at once.
+        assert_eq!((t.window(), t.following()), (500, false));
     }
 
     #[test]

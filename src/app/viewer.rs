@@ -69,6 +69,8 @@ pub struct ViewerApp {
     /// File sets delivered and not read yet, in the order they came (a drop and a pick in one
     /// frame are both read).
     queued: std::collections::VecDeque<Queued>,
+    /// A new drill's files being read, a slice a frame (a lone bundle), and their names.
+    pub(super) reading: Option<(formats::Loading, Vec<String>)>,
     pub(super) error: Option<String>,
     pub(super) warnings: Vec<String>,
     pub(super) status: Option<String>,
@@ -118,6 +120,7 @@ impl ViewerApp {
             snapshot_at: None,
             intake: Intake::default(),
             queued: Default::default(),
+            reading: None,
             error: None,
             warnings: Vec::new(),
             status: None,
@@ -169,27 +172,38 @@ impl ViewerApp {
         self.status.as_deref()
     }
 
-    /// Caps each frame's ingest at `steps` steps (at least one), on top of the time budget: for
-    /// tests that need a frame's work not to depend on how fast the machine is.
+    /// The warnings under the toolbar: what reading the open drill's files skipped or assumed.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Caps each frame's ingest, and its reading of a bundle, at `steps` steps (at least one), on
+    /// top of the time budget: for tests that need a frame's work not to depend on how fast the
+    /// machine is.
     pub fn limit_steps_per_frame(&mut self, steps: usize) {
         self.steps_per_frame = Some(steps.max(1));
     }
 
     /// A new drill is being read or fused for the first time (what Cancel stops).
     pub fn loading(&self) -> bool {
-        self.loading || !self.queued.is_empty()
+        self.loading || self.reading_files()
+    }
+
+    /// Files wait to be read or are being read.
+    pub(super) fn reading_files(&self) -> bool {
+        !self.queued.is_empty() || self.reading.is_some()
     }
 
     /// Whether Cancel has something to go back to: a drill that finished loading before this
     /// one, or the open drill while new files wait to be read. Cancelling the very first drill
     /// (the sample, as the page opens) would leave nothing on screen.
     pub fn can_cancel(&self) -> bool {
-        self.previous.is_some() || (!self.loading && !self.queued.is_empty())
+        self.previous.is_some() || (!self.loading && self.session.is_some() && self.reading_files())
     }
 
     /// Files being read, parsed or ingested.
     pub fn busy(&self) -> bool {
-        self.intake.waiting() || !self.queued.is_empty() || self.session.as_ref().is_some_and(Session::busy)
+        self.intake.waiting() || self.reading_files() || self.session.as_ref().is_some_and(Session::busy)
     }
 
     pub fn frame_stats(&self) -> FrameStats {
@@ -238,10 +252,14 @@ impl ViewerApp {
             return;
         }
         self.queued.clear();
+        self.reading = None;
         if self.loading {
             self.loading = false;
             match self.previous.take() {
-                Some((old, time)) => {
+                Some((mut old, time)) => {
+                    // The method chosen meanwhile is fused for the drill that comes back.
+                    old.request(self.settings.method);
+                    self.warnings = old.warnings.clone();
                     self.session = Some(old);
                     self.time = time;
                 }
@@ -251,8 +269,8 @@ impl ViewerApp {
                 }
             }
             self.replaced();
-            self.status = Some("Loading cancelled".to_string());
         }
+        self.status = Some("Loading cancelled".to_string());
     }
 
     fn receive(&mut self) {
@@ -268,6 +286,11 @@ impl ViewerApp {
                 Delivery::Reading(_) => {}
             }
         }
+        // The files being read come first; the next set waits for them.
+        if self.reading.is_some() {
+            self.read_slices();
+            return;
+        }
         let Some(q) = self.queued.front_mut() else { return };
         if !q.shown {
             q.shown = true;
@@ -275,6 +298,32 @@ impl ViewerApp {
         }
         let Some(q) = self.queued.pop_front() else { return };
         self.parse(q.files);
+    }
+
+    /// Reads the files of a new drill for this frame's share of time (at least one slice).
+    fn read_slices(&mut self) {
+        let Some((loading, names)) = &mut self.reading else { return };
+        let budget = ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 });
+        let start = Instant::now();
+        let mut steps = 0;
+        let result = loop {
+            steps += 1;
+            match loading.step(formats::bundle::STEP_BYTES) {
+                Ok(None) if start.elapsed() < budget && self.steps_per_frame.is_none_or(|most| steps < most) => {}
+                Ok(None) => return,
+                done => break done,
+            }
+        };
+        let names = std::mem::take(names);
+        self.reading = None;
+        match result {
+            Ok(Some(l)) => {
+                let name = if l.drill.config.name.is_empty() { names.join(", ") } else { l.drill.config.name.clone() };
+                self.open_drill(name, l.drill, l.warnings);
+            }
+            Ok(None) => {}
+            Err(e) => self.error = Some(e.to_string()),
+        }
     }
 
     fn queue(&mut self, files: Vec<(String, Vec<u8>)>) {
@@ -295,19 +344,29 @@ impl ViewerApp {
         match (&self.session, add) {
             (Some(s), true) => match formats::add_files(&s.drill, files, &limits) {
                 Ok(l) => {
-                    let name = s.name.clone();
-                    self.open_drill(name, l.drill, l.warnings);
+                    // The drill is the one watched, with more in it: its warnings stay (the
+                    // added files' after them), and so do the window shown, the view and the
+                    // pinned cell, where the site's grid is the same.
+                    let (name, grid) = (s.name.clone(), s.config().grid);
+                    let mut warnings = s.warnings.clone();
+                    warnings.extend(l.warnings);
+                    let (k, following, view, pinned) =
+                        (self.time.window(), self.time.following(), self.view.clone(), self.pinned);
+                    self.open_drill(name, l.drill, warnings);
+                    if self.session.as_ref().is_some_and(|s| s.config().grid == grid) {
+                        if !following {
+                            self.time.apply(TimeCommand::FollowUntil(k));
+                        }
+                        self.view = view;
+                        self.pinned = pinned;
+                    }
                 }
                 Err(e) => self.error = Some(e.to_string()),
             },
-            _ => match formats::load_files(files, &limits) {
-                Ok(l) => {
-                    let name =
-                        if l.drill.config.name.is_empty() { names.join(", ") } else { l.drill.config.name.clone() };
-                    self.open_drill(name, l.drill, l.warnings);
-                }
-                Err(e) => self.error = Some(e.to_string()),
-            },
+            _ => {
+                self.reading = Some((formats::Loading::new(files, &limits), names));
+                self.read_slices();
+            }
         }
     }
 

@@ -5,6 +5,7 @@
 //! Sizes are checked from file metadata before anything is read, so an oversized drill is
 //! refused without filling memory first.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -75,9 +76,21 @@ pub fn read_path_files(path: &Path, limits: &Limits) -> anyhow::Result<Vec<(Stri
         total += std::fs::metadata(p).map(|m| m.len()).with_context(|| format!("cannot read {}", p.display()))?;
     }
     check_size(total, path, limits)?;
+    // A device or a pipe tells no size beforehand (`/dev/zero` is 0 bytes by its metadata):
+    // what is read is counted too, and reading stops one byte past the limit.
+    let mut read = 0u64;
     listed
         .into_iter()
-        .map(|(name, p)| Ok((name, std::fs::read(&p).with_context(|| format!("cannot read {}", p.display()))?)))
+        .map(|(name, p)| {
+            let mut bytes = Vec::new();
+            let room = limits.max_total_bytes.saturating_sub(read).saturating_add(1);
+            std::fs::File::open(&p)
+                .and_then(|f| f.take(room).read_to_end(&mut bytes))
+                .with_context(|| format!("cannot read {}", p.display()))?;
+            read = read.saturating_add(bytes.len() as u64);
+            check_size(read, path, limits)?;
+            Ok((name, bytes))
+        })
         .collect()
 }
 

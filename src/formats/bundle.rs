@@ -19,7 +19,7 @@
 //! items), and the decoded drill is checked before use.
 
 use std::cell::{Cell, RefCell};
-use std::io::{Read, Write};
+use std::io::Write;
 use std::marker::PhantomData;
 
 use serde::de::{Deserialize, Deserializer, SeqAccess, Visitor};
@@ -112,16 +112,17 @@ impl IncomingTruth {
 }
 
 impl<S> Incoming<S> {
-    /// The drill, with each scan made by `scan` (which may fail, naming the scan).
-    fn into_drill<E>(self, scan: impl FnMut((usize, S)) -> Result<Scan, E>) -> Result<Drill, E> {
-        Ok(Drill {
+    /// The scans as read, and the drill of everything else (its scans still to come).
+    fn split(self) -> (Vec<S>, Drill) {
+        let drill = Drill {
             config: self.config,
             nodes: self.nodes.0,
             fixes: self.fixes.0,
             beacons: self.beacons.0,
-            scans: self.scans.0.into_iter().enumerate().map(scan).collect::<Result<_, _>>()?,
+            scans: Vec::new(),
             truth: self.truth.map(IncomingTruth::into_truth),
-        })
+        };
+        (self.scans.0, drill)
     }
 }
 
@@ -303,48 +304,255 @@ pub fn is_bundle(bytes: &[u8]) -> bool {
 
 /// Reads a bundle. `name` is only for messages.
 pub fn read(name: &str, bytes: &[u8]) -> Result<Drill, FormatError> {
-    if bytes.is_empty() {
-        return Err(FormatError::empty(name, "a rescuemap bundle"));
+    let mut decoding = Decoding::new(name, bytes)?;
+    loop {
+        if let Some(drill) = decoding.step(usize::MAX)? {
+            return Ok(drill);
+        }
     }
-    if !bytes.starts_with(MAGIC.get(..bytes.len().min(MAGIC.len())).unwrap_or(MAGIC)) {
-        return Err(FormatError::new(
-            name,
-            At::Byte(0),
-            ErrorKind::Corrupt,
-            "not a rescuemap bundle: expected it to start with RMAPDRL",
-        ));
+}
+
+/// How much of the compressed input one unit of [`Decoding::step`]'s work is: about a millisecond
+/// of inflating natively.
+pub const STEP_BYTES: usize = 1 << 18;
+
+/// A bundle read a slice at a time, so that a viewer can draw between slices; [`read`] runs
+/// one to its end in a single call, and the two give the same drill and the same errors. The
+/// stages follow the layout: the header (checked by [`Decoding::new`]), the zlib stream
+/// (inflated `work` compressed bytes a step), the drill's fields, each scan's ranges (`work`
+/// inflated bytes a step), and last the checks of the whole drill.
+pub struct Decoding<B: AsRef<[u8]>> {
+    name: String,
+    bytes: B,
+    stage: Stage,
+}
+
+impl<B: AsRef<[u8]>> std::fmt::Debug for Decoding<B> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Decoding").field("name", &self.name).field("progress", &self.progress()).finish()
     }
-    let Some(version) = bytes.get(MAGIC.len()..HEADER_LEN) else {
-        return Err(FormatError::new(
+}
+
+enum Stage {
+    /// Version 1: the drill encoded in place, decoded in one step.
+    Plain,
+    /// Version 2: the zlib stream and what it has inflated to so far.
+    Inflating {
+        z: flate2::Decompress,
+        inflated: Vec<u8>,
+    },
+    /// Version 2: the scans whose ranges are still to be parsed, out of the shared buffer.
+    Ranges {
+        drill: Drill,
+        shells: std::iter::Enumerate<std::vec::IntoIter<ScanShell>>,
+        ranges: RangesAt,
+    },
+    /// The drill is decoded; the last step checks it.
+    Check(Drill),
+    Done,
+}
+
+/// The inflated ranges of every scan (the inflated data after the drill's fields), where
+/// parsing has got to in them, and where they began in the inflated data (for messages).
+struct RangesAt {
+    data: std::sync::Arc<Vec<u8>>,
+    pos: usize,
+    start: usize,
+}
+
+impl<B: AsRef<[u8]>> Decoding<B> {
+    /// Checks the header; the work is left to [`Decoding::step`].
+    pub fn new(name: &str, bytes: B) -> Result<Decoding<B>, FormatError> {
+        let b = bytes.as_ref();
+        if b.is_empty() {
+            return Err(FormatError::empty(name, "a rescuemap bundle"));
+        }
+        if !b.starts_with(MAGIC.get(..b.len().min(MAGIC.len())).unwrap_or(MAGIC)) {
+            return Err(FormatError::new(
+                name,
+                At::Byte(0),
+                ErrorKind::Corrupt,
+                "not a rescuemap bundle: expected it to start with RMAPDRL",
+            ));
+        }
+        let Some(version) = b.get(MAGIC.len()..HEADER_LEN) else {
+            return Err(FormatError::new(
+                name,
+                At::Byte(b.len() as u64),
+                ErrorKind::Truncated,
+                format!("the file ends inside the {HEADER_LEN}-byte header (truncated?)"),
+            ));
+        };
+        let version = u16::from_le_bytes([version.first().copied().unwrap_or(0), version.get(1).copied().unwrap_or(0)]);
+        if version > VERSION {
+            return Err(FormatError::new(
+                name,
+                At::Byte(MAGIC.len() as u64),
+                ErrorKind::NewerVersion,
+                format!("made by a newer rescuemap: bundle format {version}, this build reads up to {VERSION}"),
+            ));
+        }
+        if version == 0 {
+            return Err(FormatError::new(
+                name,
+                At::Byte(MAGIC.len() as u64),
+                ErrorKind::Corrupt,
+                "bundle format 0 does not exist",
+            ));
+        }
+        let stage = if version == 1 {
+            Stage::Plain
+        } else {
+            Stage::Inflating { z: flate2::Decompress::new(true), inflated: Vec::new() }
+        };
+        Ok(Decoding { name: name.to_string(), bytes, stage })
+    }
+
+    /// The share of the work done, 0 to 1 (inflating is most of it).
+    pub fn progress(&self) -> f32 {
+        let body = self.bytes.as_ref().len().saturating_sub(HEADER_LEN).max(1) as f64;
+        let done = match &self.stage {
+            Stage::Plain => 0.0,
+            Stage::Inflating { z, .. } => 0.8 * (z.total_in() as f64 / body).min(1.0),
+            Stage::Ranges { ranges, .. } => 0.8 + 0.15 * (ranges.pos as f64 / ranges.data.len().max(1) as f64).min(1.0),
+            Stage::Check(_) => 0.95,
+            Stage::Done => 1.0,
+        };
+        done as f32
+    }
+
+    /// Does about `work` bytes of the work ([`STEP_BYTES`] is a millisecond or so); the drill
+    /// once it is read and checked. After an error or the drill, there is nothing left to do.
+    pub fn step(&mut self, work: usize) -> Result<Option<Drill>, FormatError> {
+        let name = self.name.as_str();
+        let body = self.bytes.as_ref().get(HEADER_LEN..).unwrap_or_default();
+        let work = work.max(1);
+        match std::mem::replace(&mut self.stage, Stage::Done) {
+            Stage::Plain => self.stage = Stage::Check(decode_v1(name, body)?),
+            Stage::Inflating { mut z, mut inflated } => {
+                if inflate(name, body, &mut z, &mut inflated, work)? {
+                    self.stage = decode_v2(name, inflated)?;
+                } else {
+                    self.stage = Stage::Inflating { z, inflated };
+                }
+            }
+            Stage::Ranges { mut drill, mut shells, mut ranges } => {
+                let until = ranges.pos.saturating_add(work);
+                for (i, s) in shells.by_ref() {
+                    drill.scans.push(scan_with_ranges(name, i, s, &mut ranges)?);
+                    if ranges.pos >= until {
+                        break;
+                    }
+                }
+                if shells.len() > 0 {
+                    self.stage = Stage::Ranges { drill, shells, ranges };
+                } else if ranges.pos != ranges.data.len() {
+                    return Err(FormatError::new(
+                        name,
+                        At::Byte(HEADER_LEN as u64),
+                        ErrorKind::Corrupt,
+                        format!("{} unexpected bytes after the drill data", ranges.data.len() - ranges.pos),
+                    ));
+                } else {
+                    self.stage = Stage::Check(drill);
+                }
+            }
+            Stage::Check(mut drill) => {
+                super::assembly::validate_drill(name, &drill)?;
+                drill.sort();
+                return Ok(Some(drill));
+            }
+            Stage::Done => {}
+        }
+        Ok(None)
+    }
+}
+
+/// Inflates about `work` more bytes of `body` into `inflated`; true once the stream has ended.
+/// Errors name where the decoder stopped reading: for a file cut short, its end; for damaged
+/// data, the block in which the damage was found.
+fn inflate(
+    name: &str,
+    body: &[u8],
+    z: &mut flate2::Decompress,
+    inflated: &mut Vec<u8>,
+    work: usize,
+) -> Result<bool, FormatError> {
+    let damaged = |z: &flate2::Decompress, kind: ErrorKind, why: &str| {
+        FormatError::new(
             name,
-            At::Byte(bytes.len() as u64),
-            ErrorKind::Truncated,
-            format!("the file ends inside the {HEADER_LEN}-byte header (truncated?)"),
-        ));
+            At::Byte(HEADER_LEN as u64 + z.total_in()),
+            kind,
+            format!("the compressed drill data (from byte {HEADER_LEN}) is damaged or cut short: {why}"),
+        )
     };
-    let version = u16::from_le_bytes([version.first().copied().unwrap_or(0), version.get(1).copied().unwrap_or(0)]);
-    if version > VERSION {
-        return Err(FormatError::new(
-            name,
-            At::Byte(MAGIC.len() as u64),
-            ErrorKind::NewerVersion,
-            format!("made by a newer rescuemap: bundle format {version}, this build reads up to {VERSION}"),
-        ));
+    let end = (z.total_in() as usize).saturating_add(work).min(body.len());
+    // Output goes straight into `inflated`, a window at a time: only the window is zeroed
+    // before the decoder writes it, not all of the capacity that doubling leaves spare.
+    const WINDOW: usize = 1 << 20;
+    loop {
+        let at = z.total_in() as usize;
+        let input = body.get(at..end).unwrap_or_default();
+        let len = inflated.len();
+        // About what this input inflates to, and never more than one byte past what a bundle
+        // may inflate to.
+        let window =
+            input.len().saturating_mul(8).clamp(4096, WINDOW).min((MAX_INFLATED as usize + 1).saturating_sub(len));
+        inflated.resize(len + window, 0);
+        let out_before = z.total_out();
+        let status = z.decompress(input, inflated.get_mut(len..).unwrap_or_default(), flate2::FlushDecompress::None);
+        let written = (z.total_out() - out_before) as usize;
+        inflated.truncate(len + written);
+        let status = status.map_err(|_| damaged(z, ErrorKind::Corrupt, "corrupt deflate stream"))?;
+        if inflated.len() as u64 > MAX_INFLATED {
+            return Err(FormatError::new(
+                name,
+                At::Byte(HEADER_LEN as u64),
+                ErrorKind::TooLarge,
+                format!("the drill inflates to more than {} bytes, more than this viewer holds", MAX_INFLATED),
+            ));
+        }
+        let full = written == window;
+        match status {
+            flate2::Status::StreamEnd => return Ok(true),
+            // All of this step's input is taken in and the window had room left: the step is
+            // over, or, at the end of the file, the stream is cut short.
+            _ if z.total_in() as usize >= end && !full => {
+                if end < body.len() {
+                    return Ok(false);
+                }
+                return Err(damaged(z, ErrorKind::Truncated, "incomplete deflate stream"));
+            }
+            // No progress with input left and room for output.
+            flate2::Status::BufError if z.total_in() as usize == at && written == 0 => {
+                return Err(damaged(z, ErrorKind::Corrupt, "corrupt deflate stream"));
+            }
+            _ => {}
+        }
     }
-    if version == 0 {
-        return Err(FormatError::new(
+}
+
+/// One version-2 scan, its ranges parsed from where the last one's ended.
+fn scan_with_ranges(name: &str, i: usize, s: ScanShell, ranges: &mut RangesAt) -> Result<Scan, FormatError> {
+    let ranges_m = Ranges::parse(&ranges.data, &mut ranges.pos).ok_or_else(|| {
+        FormatError::new(
             name,
-            At::Byte(MAGIC.len() as u64),
+            At::Item(format!("scan {i}")),
             ErrorKind::Corrupt,
-            "bundle format 0 does not exist",
-        ));
-    }
-    let body = bytes.get(HEADER_LEN..).unwrap_or_default();
-    let drill = if version == 1 { decode_v1(name, body)? } else { decode_v2(name, body)? };
-    super::assembly::validate_drill(name, &drill)?;
-    let mut drill = drill;
-    drill.sort();
-    Ok(drill)
+            format!("the ranges of scan {i} are damaged (inflated byte {})", ranges.start + ranges.pos),
+        )
+    })?;
+    Ok(Scan {
+        t_s: s.t_s,
+        node: s.node,
+        yaw_rad: s.yaw_rad,
+        pitch_rad: s.pitch_rad,
+        roll_rad: s.roll_rad,
+        angle_min_rad: s.angle_min_rad,
+        angle_step_rad: s.angle_step_rad,
+        ranges_m,
+        xy: s.xy,
+    })
 }
 
 /// Decodes postcard data, naming the byte where it went wrong.
@@ -376,7 +584,8 @@ fn decode_postcard<T: serde::de::DeserializeOwned>(
 
 fn decode_v1(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
     let (incoming, used): (Incoming<Scan>, usize) = decode_postcard(name, body, HEADER_LEN, "drill data")?;
-    let drill = incoming.into_drill(|(_, s)| Ok::<_, FormatError>(s))?;
+    let (scans, mut drill) = incoming.split();
+    drill.scans = scans;
     let left = body.len() - used.min(body.len());
     if left > 0 {
         return Err(FormatError::new(
@@ -389,67 +598,17 @@ fn decode_v1(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
     Ok(drill)
 }
 
-fn decode_v2(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
-    let mut inflated = Vec::new();
-    let mut z = flate2::read::ZlibDecoder::new(body).take(MAX_INFLATED + 1);
-    if let Err(e) = z.read_to_end(&mut inflated) {
-        let kind =
-            if e.kind() == std::io::ErrorKind::UnexpectedEof { ErrorKind::Truncated } else { ErrorKind::Corrupt };
-        // Where the decoder stopped reading: for a file cut short, its end; for damaged data,
-        // the block in which the damage was found.
-        let stopped = HEADER_LEN as u64 + z.get_ref().total_in();
-        return Err(FormatError::new(
-            name,
-            At::Byte(stopped),
-            kind,
-            format!("the compressed drill data (from byte {HEADER_LEN}) is damaged or cut short: {e}"),
-        ));
-    }
-    if inflated.len() as u64 > MAX_INFLATED {
-        return Err(FormatError::new(
-            name,
-            At::Byte(HEADER_LEN as u64),
-            ErrorKind::TooLarge,
-            format!("the drill inflates to more than {} bytes, more than this viewer holds", MAX_INFLATED),
-        ));
-    }
+/// The drill's fields out of the inflated data; the scans' ranges are what follows them.
+fn decode_v2(name: &str, mut inflated: Vec<u8>) -> Result<Stage, FormatError> {
     let (incoming, used): (Incoming<ScanShell>, usize) = decode_postcard(name, &inflated, 0, "drill data")?;
     // The scans' ranges stay in the inflated buffer, which they share (without the part the
     // drill's other fields were decoded from).
     inflated.drain(..used.min(inflated.len()));
     inflated.shrink_to_fit();
-    let inflated = std::sync::Arc::new(inflated);
-    let mut pos = 0;
-    let drill = incoming.into_drill(|(i, s)| {
-        let ranges_m = Ranges::parse(&inflated, &mut pos).ok_or_else(|| {
-            FormatError::new(
-                name,
-                At::Item(format!("scan {i}")),
-                ErrorKind::Corrupt,
-                format!("the ranges of scan {i} are damaged (inflated byte {})", used + pos),
-            )
-        })?;
-        Ok(Scan {
-            t_s: s.t_s,
-            node: s.node,
-            yaw_rad: s.yaw_rad,
-            pitch_rad: s.pitch_rad,
-            roll_rad: s.roll_rad,
-            angle_min_rad: s.angle_min_rad,
-            angle_step_rad: s.angle_step_rad,
-            ranges_m,
-            xy: s.xy,
-        })
-    })?;
-    if pos != inflated.len() {
-        return Err(FormatError::new(
-            name,
-            At::Byte(HEADER_LEN as u64),
-            ErrorKind::Corrupt,
-            format!("{} unexpected bytes after the drill data", inflated.len() - pos),
-        ));
-    }
-    Ok(drill)
+    let (shells, mut drill) = incoming.split();
+    drill.scans.reserve_exact(shells.len());
+    let ranges = RangesAt { data: std::sync::Arc::new(inflated), pos: 0, start: used };
+    Ok(Stage::Ranges { drill, shells: shells.into_iter().enumerate(), ranges })
 }
 
 #[cfg(test)]
@@ -582,6 +741,73 @@ mod tests {
             let d = read("d.rmap", &bundle_of(version, &[&config, &truth(&[&none, &one, &varint(2), &point, &point])]));
             assert_eq!(d.unwrap().truth.unwrap().paths, vec![vec![[1.0, 2.0], [1.0, 2.0]]]);
         }
+    }
+
+    /// A drill of a few hundred scans, so that reading it in slices takes many steps.
+    fn scanned() -> Drill {
+        let mut d = tiny();
+        d.nodes[0].lrs = true;
+        let mut rng = crate::rng::Rng::new(3);
+        for k in 0..300 {
+            let ranges: Vec<f32> = (0..400).map(|_| (rng.range(0.1, 30.0) * 1000.0).round() as f32 / 1000.0).collect();
+            d.scans.push(crate::drill::Scan {
+                t_s: k as f64 * 0.1,
+                node: 0,
+                yaw_rad: rng.range(-3.0, 3.0),
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+                angle_min_rad: -2.3,
+                angle_step_rad: 0.01,
+                ranges_m: ranges.into(),
+                xy: None,
+            });
+        }
+        d
+    }
+
+    /// Reads `bytes` in steps of `work`, checking that progress only grows; the result and the
+    /// number of steps taken.
+    fn in_steps(bytes: &[u8], work: usize) -> (Result<Drill, FormatError>, usize) {
+        let mut decoding = match Decoding::new("d.rmap", bytes) {
+            Ok(d) => d,
+            Err(e) => return (Err(e), 0),
+        };
+        let mut last = decoding.progress();
+        for steps in 1.. {
+            match decoding.step(work) {
+                Ok(Some(d)) => return (Ok(d), steps),
+                Err(e) => return (Err(e), steps),
+                Ok(None) => {}
+            }
+            let p = decoding.progress();
+            assert!((last..=1.0).contains(&p), "progress {last} then {p}");
+            last = p;
+        }
+        unreachable!()
+    }
+
+    #[test]
+    fn a_bundle_read_in_slices_is_the_bundle_read_at_once() {
+        let d = scanned();
+        let b = write(&d);
+        assert_eq!(read("d.rmap", &b).unwrap(), d);
+        for work in [3, 1000, STEP_BYTES, usize::MAX] {
+            let (r, steps) = in_steps(&b, work);
+            assert_eq!(r.unwrap(), d, "steps of {work}");
+            assert!(steps > b.len().div_ceil(work).min(50), "{steps} steps of {work} bytes for {} bytes", b.len());
+        }
+        // Damage is found, and named, in the same place whatever the steps.
+        let mut flipped = b.clone();
+        flipped[b.len() / 2] ^= 0x55;
+        for bad in [&b[..b.len() / 3], &b[..b.len() - 1], &flipped[..]] {
+            let at_once = read("d.rmap", bad).unwrap_err();
+            for work in [1, 13, 4096] {
+                assert_eq!(in_steps(bad, work).0.unwrap_err(), at_once, "steps of {work}");
+            }
+        }
+        // Version 1 is read in one step.
+        let v1 = bundle_of(1, &[&postcard::to_allocvec(&d).unwrap()]);
+        assert_eq!(in_steps(&v1, 1), (Ok(d), 2));
     }
 
     #[test]

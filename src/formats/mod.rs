@@ -312,17 +312,88 @@ fn drop_name(files: &[(String, Vec<u8>)]) -> String {
 /// Reads the full set of files of one drill (a folder's files, a zip, a bundle, or GPS and
 /// CARMEN logs on their own).
 pub fn load_files(files: Vec<(String, Vec<u8>)>, limits: &Limits) -> Result<Loaded, FormatError> {
-    if files.is_empty() {
-        return Err(FormatError::file(
-            "drop",
-            ErrorKind::Missing,
-            "no files: expected a drill folder, a .zip or a .rmap bundle",
-        ));
+    let mut loading = Loading::new(files, limits);
+    loop {
+        if let Some(loaded) = loading.step(usize::MAX)? {
+            return Ok(loaded);
+        }
     }
-    let name = drop_name(&files);
-    let mut warnings = Vec::new();
-    let unpacked = unpack::unpack(files, limits, &mut warnings)?;
-    let classified = classify(unpacked, &mut warnings)?;
+}
+
+/// The reading of one drill's files a slice at a time, so that a viewer can draw between
+/// slices: a bundle on its own (the large file a commander drops) is decoded in steps of
+/// about `work` bytes ([`bundle::Decoding`]); any other set of files is read in one step.
+/// [`load_files`] runs it to the end in one call: the two give the same drill, the same
+/// warnings and the same errors.
+#[derive(Debug)]
+pub struct Loading {
+    stage: LoadingStage,
+}
+
+#[derive(Debug)]
+enum LoadingStage {
+    Files { files: Vec<(String, Vec<u8>)>, limits: Limits },
+    Bundle { decoding: Box<bundle::Decoding<Vec<u8>>>, name: String, warnings: Vec<String> },
+    Done,
+}
+
+impl Loading {
+    pub fn new(files: Vec<(String, Vec<u8>)>, limits: &Limits) -> Loading {
+        Loading { stage: LoadingStage::Files { files, limits: *limits } }
+    }
+
+    /// The share of the work done, 0 to 1, where it is known (a bundle being decoded).
+    pub fn progress(&self) -> Option<f32> {
+        match &self.stage {
+            LoadingStage::Bundle { decoding, .. } => Some(decoding.progress()),
+            _ => None,
+        }
+    }
+
+    /// Does a slice of the reading (see [`bundle::Decoding::step`] for `work`); the drill once
+    /// it is read. After an error or the drill, there is nothing left to do.
+    pub fn step(&mut self, work: usize) -> Result<Option<Loaded>, FormatError> {
+        match std::mem::replace(&mut self.stage, LoadingStage::Done) {
+            LoadingStage::Files { files, limits } => {
+                if files.is_empty() {
+                    return Err(FormatError::file(
+                        "drop",
+                        ErrorKind::Missing,
+                        "no files: expected a drill folder, a .zip or a .rmap bundle",
+                    ));
+                }
+                let name = drop_name(&files);
+                let mut warnings = Vec::new();
+                let unpacked = unpack::unpack(files, &limits, &mut warnings)?;
+                let mut classified = classify(unpacked, &mut warnings)?;
+                if let [(BUNDLE, _)] = classified.as_slice()
+                    && let Some((_, f)) = classified.pop()
+                {
+                    let decoding = Box::new(bundle::Decoding::new(&f.shown, f.bytes)?);
+                    self.stage = LoadingStage::Bundle { decoding, name, warnings };
+                    return Ok(None);
+                }
+                read_files(name, classified, warnings).map(Some)
+            }
+            LoadingStage::Bundle { mut decoding, name, warnings } => match decoding.step(work)? {
+                Some(drill) => {
+                    let mut asm = Assembly::new(drill, NodeMode::Declared);
+                    asm.has_manifest = true;
+                    asm.warnings = warnings;
+                    assembled(asm, name).map(Some)
+                }
+                None => {
+                    self.stage = LoadingStage::Bundle { decoding, name, warnings };
+                    Ok(None)
+                }
+            },
+            LoadingStage::Done => Ok(None),
+        }
+    }
+}
+
+/// Reads classified files into a new drill.
+fn read_files(name: String, classified: Vec<(usize, InFile)>, warnings: Vec<String>) -> Result<Loaded, FormatError> {
     let starts_drill = classified.iter().any(|(i, _)| *i == BUNDLE || *i == MANIFEST);
     if !starts_drill
         && let Some((i, f)) = classified.iter().find(|(i, _)| IMPORTERS.get(*i).is_some_and(|x| x.needs_nodes()))
@@ -341,6 +412,11 @@ pub fn load_files(files: Vec<(String, Vec<u8>)>, limits: &Limits) -> Result<Load
     let mut asm = Assembly::new(Drill::default(), mode);
     asm.warnings = warnings;
     read_all(classified, &mut asm)?;
+    assembled(asm, name)
+}
+
+/// The drill read, named after the files when it has no name of its own.
+fn assembled(mut asm: Assembly, name: String) -> Result<Loaded, FormatError> {
     if asm.drill.config.name.is_empty() {
         asm.drill.config.name = name;
     }
