@@ -256,6 +256,9 @@ pub fn eval_windows(n_windows: usize, window_s: f64, every_s: f64) -> Vec<usize>
     if !(every_s.is_finite() && every_s > 0.0 && window_s.is_finite() && window_s > 0.0) {
         return vec![n_windows - 1];
     }
+    // The map changes once a window: a step shorter than a window marks every window, as a
+    // step of one window does (the marks below, deduplicated), in as many turns as windows.
+    let every_s = every_s.max(window_s);
     let mut t = every_s;
     loop {
         let k = ((t / window_s).round() as usize).saturating_sub(1);
@@ -490,5 +493,10 @@ mod tests {
         assert_eq!(eval_windows(1, 1e15, 100.0), vec![0]);
         assert_eq!(eval_windows(1, 1.0, f64::MAX), vec![0]);
         assert!(eval_windows(0, 1.0, 10.0).is_empty());
+        // Steps shorter than a window mark every window, once, at once.
+        assert_eq!(eval_windows(5, 0.3, 1e-20), vec![0, 1, 2, 4]);
+        for every in [0.3, 0.2, 0.11, 1e-9] {
+            assert_eq!(eval_windows(50, 0.3, every), eval_windows(50, 0.3, 0.3), "{every}");
+        }
     }
 }

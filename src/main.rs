@@ -46,10 +46,10 @@ mod native {
             #[arg(long, default_value_t = 1)]
             seed: u64,
             /// Override the scenario's duration (seconds).
-            #[arg(long)]
+            #[arg(long, allow_hyphen_values = true)]
             duration: Option<f64>,
             /// Override the LRS scan rate (scans per second).
-            #[arg(long)]
+            #[arg(long, allow_hyphen_values = true)]
             scan_hz: Option<f64>,
         },
         /// Write a drill as one compact .rmap bundle.
@@ -103,7 +103,7 @@ mod native {
             #[arg(long, default_value_t = 50.0, allow_hyphen_values = true)]
             every: f64,
             /// Override the scenarios' duration (seconds).
-            #[arg(long)]
+            #[arg(long, allow_hyphen_values = true)]
             duration: Option<f64>,
             #[arg(long, default_value = "docs")]
             out: PathBuf,

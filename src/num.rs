@@ -24,6 +24,12 @@ impl fmt::Display for Num {
     }
 }
 
+/// A time in seconds shown to the millisecond: window ends such as 0.30000000000000004 s
+/// read 0.3, whole seconds read without decimals.
+pub fn seconds(t: f64) -> Num {
+    Num((t * 1000.0).round() / 1000.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::Num;

@@ -5,7 +5,7 @@ use super::load::read_drill_path;
 use crate::drill::Drill;
 use crate::engine::{Engine, EngineConfig, Estimate, IndoorWeightSet, Method, WeightSet};
 use crate::formats::{self, Limits};
-use crate::num::Num;
+use crate::num::{Num, seconds};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -158,9 +158,9 @@ pub fn fuse(
         std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
     }
     eprintln!(
-        "{} at {:.0} s ({method}): {} × {} cells of {} m, {:.1} % obstacle → {}.{{pgm,yaml,png}}",
+        "{} at {} s ({method}): {} × {} cells of {} m, {:.1} % obstacle → {}.{{pgm,yaml,png}}",
         drill.config.name,
-        Num(windows.windows[k].t1_s),
+        seconds(windows.windows[k].t1_s),
         map.grid.width,
         map.grid.height,
         Num(map.grid.cell_m),
@@ -212,7 +212,16 @@ fn map_prefix(prefix: &Path) -> Result<PathBuf> {
         );
     }
     let known = prefix.extension().is_some_and(|e| ["pgm", "yaml", "png"].iter().any(|k| e.eq_ignore_ascii_case(k)));
-    Ok(if known { prefix.with_extension("") } else { prefix.to_path_buf() })
+    let prefix = if known { prefix.with_extension("") } else { prefix.to_path_buf() };
+    // The YAML names the image by its file name, which must read back as written.
+    match prefix.file_name().map(|n| n.to_str()) {
+        Some(Some(n)) if !n.chars().any(char::is_control) => Ok(prefix),
+        Some(_) => bail!(
+            "--map-out {}: the file name must be text without control characters (the .yaml names the image by it)",
+            prefix.display()
+        ),
+        None => bail!("--map-out {}: expected a file name prefix such as out/site", prefix.display()),
+    }
 }
 
 /// `rescuemap eval DRILL [--json] [--every S] [--methods a,b]`.
@@ -251,7 +260,7 @@ pub fn eval(
     }
     outln!();
     for (i, t) in times.iter().enumerate() {
-        out!("{:>10}", format!("{:.0}", Num(*t)));
+        out!("{:>10}", seconds(*t));
         for m in &report.methods {
             match m.points.get(i) {
                 Some(p) => out!(" {:>11.1} % {:>4.0} %", 100.0 * p.crr, 100.0 * p.path_recognition),
@@ -318,6 +327,10 @@ mod tests {
         // `out/site` and `out/site.pgm` both write out/site.{pgm,yaml,png}; `out/` and an
         // existing folder would have written out.pgm beside the folder, and are refused.
         assert_eq!(map_prefix(Path::new("out/site")).unwrap(), PathBuf::from("out/site"));
+        // A name the .yaml could not give back as it is, or none at all.
+        for bad in ["out/t\tb", "out/.."] {
+            assert!(map_prefix(Path::new(bad)).unwrap_err().to_string().starts_with("--map-out"), "{bad}");
+        }
         assert_eq!(map_prefix(Path::new("out/site.PGM")).unwrap(), PathBuf::from("out/site"));
         assert_eq!(map_prefix(Path::new("out/site.v2")).unwrap(), PathBuf::from("out/site.v2"));
         assert!(map_prefix(Path::new("out/")).unwrap_err().to_string().contains("not a folder"));

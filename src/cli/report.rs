@@ -47,14 +47,19 @@ fn run_one(path: &Path, seed: u64, duration_s: Option<f64>, every_s: f64) -> Res
 
 /// Runs the whole report and writes it.
 pub fn report(spec: &ReportSpec) -> Result<()> {
+    // The folder first: a report that cannot be written is refused before the simulations.
+    let charts = spec.out_dir.join("results");
+    std::fs::create_dir_all(&charts).with_context(|| format!("--out: cannot create {}", charts.display()))?;
     let jobs: Vec<(usize, u64)> =
         (0..spec.scenarios.len()).flat_map(|s| spec.seeds.iter().map(move |&seed| (s, seed))).collect();
+    // No more workers than jobs (a thread each is all they can use).
+    let threads = spec.threads.clamp(1, jobs.len().max(1));
     let next = std::sync::atomic::AtomicUsize::new(0);
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|scope| -> Result<()> {
-        let workers: Vec<_> = (0..spec.threads.max(1))
+        let workers = (0..threads)
             .map(|_| {
-                scope.spawn(|| -> Result<()> {
+                std::thread::Builder::new().spawn_scoped(scope, || -> Result<()> {
                     loop {
                         let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                         let Some(&(scenario, seed)) = jobs.get(i) else { return Ok(()) };
@@ -71,7 +76,8 @@ pub fn report(spec: &ReportSpec) -> Result<()> {
                     }
                 })
             })
-            .collect();
+            .collect::<std::io::Result<Vec<_>>>()
+            .with_context(|| format!("--threads {}: cannot start that many threads", spec.threads))?;
         for w in workers {
             w.join().map_err(|_| anyhow::anyhow!("a report worker panicked"))??;
         }
@@ -84,7 +90,6 @@ pub fn report(spec: &ReportSpec) -> Result<()> {
 
 fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
     let charts = spec.out_dir.join("results");
-    std::fs::create_dir_all(&charts)?;
     let mut md = String::new();
     let seeds: Vec<String> = spec.seeds.iter().map(|s| s.to_string()).collect();
     let _ = writeln!(md, "# Results\n");
@@ -124,7 +129,7 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
         let times: Vec<f64> = first.report.methods[0].points.iter().map(|p| p.t_s).collect();
         let _ = write!(md, "| method |");
         for t in &times {
-            let _ = write!(md, " CRR {t:.0} s |");
+            let _ = write!(md, " CRR {} s |", crate::num::seconds(*t));
         }
         let _ = writeln!(md, " path, end |");
         let _ = writeln!(md, "|---|{}---|", "---|".repeat(times.len()));
@@ -160,8 +165,16 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
             let _ = write!(md, " {:+.1} ± {:.1} |", 100.0 * m, 100.0 * s);
         }
         let _ = writeln!(md, " |");
-        let chart = format!("{stem}-crr.svg");
-        std::fs::write(charts.join(&chart), rate_chart(&format!("{stem}: CRR over time"), "time (s)", &series, 0.5))?;
+        // Scenarios from different folders may share a file name; each gets a chart of its own.
+        let stem_of = |p: &std::path::PathBuf| p.file_stem().and_then(|s| s.to_str()).map(str::to_string);
+        let chart = if spec.scenarios[..si].iter().any(|p| stem_of(p).as_deref() == Some(stem)) {
+            format!("{stem}-{}-crr.svg", si + 1)
+        } else {
+            format!("{stem}-crr.svg")
+        };
+        let chart_path = charts.join(&chart);
+        std::fs::write(&chart_path, rate_chart(&format!("{stem}: CRR over time"), "time (s)", &series, 0.5))
+            .with_context(|| format!("cannot write {}", chart_path.display()))?;
         let _ = writeln!(md, "\n![CRR over time, {stem}](results/{chart})\n");
         // Final adaptive weights (normalised, Σw = 4) and the raw ones the map used.
         let _ = writeln!(

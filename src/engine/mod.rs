@@ -115,7 +115,10 @@ impl EngineConfig {
                     _ => return Err(format!("{key}: expected gaussian or particles, got {value:?}")),
                 }
             }
-            "filter.particles" => f.particles = count()?,
+            "filter.particles" => match count()? {
+                n if n <= weights::MAX_PARTICLES => f.particles = n,
+                _ => return Err(format!("{key}: at most {} particles, got {value:?}", weights::MAX_PARTICLES)),
+            },
             "filter.step_w" => f.step_w = num()?,
             "filter.step_alpha" => f.step_alpha = num()?,
             "filter.alpha_limit" => {

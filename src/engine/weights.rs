@@ -71,11 +71,15 @@ pub const ALPHA: usize = 4;
 /// The sign each weight's layer takes in M (Eq. 3).
 pub const SIGNS: [f32; 4] = [1.0, -1.0, 1.0, -1.0];
 
+/// The most particles the particle filter takes (the default is 128): each costs its weight
+/// vector in memory and a likelihood evaluation per window.
+pub const MAX_PARTICLES: usize = 100_000;
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FilterParams {
     /// How the posterior is carried.
     pub kind: FilterKind,
-    /// Particles of [`FilterKind::Particles`].
+    /// Particles of [`FilterKind::Particles`], at most [`MAX_PARTICLES`].
     pub particles: usize,
     /// Standard deviation of the random-walk step of each weight.
     pub step_w: f64,

@@ -274,11 +274,16 @@ fn classify(files: Vec<InFile>, warnings: &mut Vec<String>) -> Result<Vec<(usize
             ));
         }
     }
-    if out.iter().any(|(i, _)| *i == BUNDLE) && out.iter().any(|(i, _)| *i == MANIFEST) {
+    if let (Some((_, bundle)), Some((_, manifest))) =
+        (out.iter().find(|(i, _)| *i == BUNDLE), out.iter().find(|(i, _)| *i == MANIFEST))
+    {
         return Err(FormatError::file(
-            "drill.json",
+            &manifest.shown,
             ErrorKind::Conflict,
-            "a .rmap bundle and a drill.json were dropped together: open one drill at a time",
+            format!(
+                "{} and {} are two drills, a bundle and a folder's manifest: open one drill at a time",
+                bundle.shown, manifest.shown
+            ),
         ));
     }
     Ok(out)
