@@ -1,6 +1,7 @@
 //! Where the panels go. Landscape (a 1280×800 tablet or a desktop): layers on the left, the
 //! inspector and the weights on the right, the timeline under the map. Portrait (800×1280):
-//! the map on top, the timeline, then one tab of layers, inspector or weights below. The top
+//! the map on top, one tab of layers, inspector or weights under it, and the timeline along the
+//! bottom edge. The top
 //! bar carries opening, saving, the method, progress and messages.
 
 use super::command::{Command, SaveKind};

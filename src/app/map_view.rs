@@ -234,8 +234,16 @@ pub fn map_ui(
     if view.fit_pending && rect.width() > 1.0 && rect.height() > 1.0 {
         view.fit(grid, rect);
     }
-    if response.dragged() {
-        let d = response.drag_delta();
+    // One finger or the mouse drags the map; two fingers move it with the point between them
+    // (the browser also reports the first finger as a drag, which would move it twice).
+    let touch = ui.input(|i| i.multi_touch());
+    let on_map = response.hovered() || response.dragged();
+    let d = match touch {
+        Some(t) if on_map => t.translation_delta,
+        None if response.dragged() => response.drag_delta(),
+        _ => egui::Vec2::ZERO,
+    };
+    if d != egui::Vec2::ZERO {
         let s = view.px_per_m.max(MIN_PX_PER_M) as f64;
         view.center = [view.center[0] - d.x as f64 / s, view.center[1] + d.y as f64 / s];
     }

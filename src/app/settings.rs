@@ -29,7 +29,7 @@ pub struct Settings {
     pub show_layers: bool,
     /// Landscape: the inspector and weights panel on the right.
     pub show_details: bool,
-    /// Portrait: the tab shown under the timeline.
+    /// Portrait: the tab shown under the map.
     pub tab: InfoTab,
     /// Dropped GPS, CARMEN and table files go into the open drill instead of starting one.
     pub add_to_open: bool,

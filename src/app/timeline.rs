@@ -82,16 +82,22 @@ pub fn timeline_ui(ui: &mut egui::Ui, time: &TimeControl, info: &TimeInfo, comma
     // The scrubber spans the whole drill; windows not ingested yet cannot be reached.
     let mut k = time.window() as f64;
     let max = total.saturating_sub(1).max(1) as f64;
-    ui.spacing_mut().slider_width = (ui.available_width() - 60.0).max(100.0);
+    let rail_width = (ui.available_width() - 60.0).max(100.0);
+    ui.spacing_mut().slider_width = rail_width;
     let slider = egui::Slider::new(&mut k, 0.0..=max).step_by(1.0).show_value(false).trailing_fill(true).text("Time");
     let response = ui.add_enabled(total > 0, slider).on_hover_text("Drag to scrub through the windows");
     if response.changed() {
         cmd(TimeCommand::Seek((k.max(0.0) as usize).min(last)));
     }
     if time.available() < total {
-        let done = time.available() as f32 / total.max(1) as f32;
+        // Between the last window fused and the first not yet, on the rail: the response's
+        // rectangle also holds the "Time" label, and a handle's centre stays a radius (a 2.5th
+        // of the height, as egui draws it) inside either end.
         let r = response.rect;
-        let x = r.left() + r.width() * done;
+        let inset = r.height() / 2.5;
+        let (from, to) = (r.left() + inset, r.left() + rail_width - inset);
+        let boundary = (time.available() as f64 - 0.5).clamp(0.0, max) / max;
+        let x = from + (to - from) * boundary as f32;
         ui.painter().line_segment(
             [egui::pos2(x, r.top()), egui::pos2(x, r.bottom())],
             egui::Stroke::new(2.0, egui::Color32::from_rgb(230, 120, 0)),

@@ -122,6 +122,9 @@ impl FilePicker {
             let total = sizes.iter().map(|(_, b)| b).sum();
             let (tx, ctx) = (tx.clone(), ctx.clone());
             if let Some(refused) = super::intake::refused_by_size(sizes.iter().map(|(n, b)| (n.as_str(), *b))) {
+                // Counted as a read that ends at once, so that a drop being read meanwhile
+                // stays counted.
+                let _ = tx.send(Delivery::Reading(super::intake::files_text(files.len(), Some(total))));
                 let _ = tx.send(refused);
                 ctx.request_repaint();
                 return;
