@@ -47,10 +47,24 @@ pub fn simulate(scenario: &Path, out: &Path, seed: u64, duration_s: Option<f64>,
     Ok(())
 }
 
-/// Writes a drill as an interchange folder.
+/// Writes a drill as an interchange folder. A folder that holds anything else is refused: the
+/// readers would take a stray log, or an older drill's truth, as part of the drill written.
 pub fn write_folder(drill: &Drill, out: &Path) -> Result<()> {
+    let files = formats::folder::write(drill);
+    if let Ok(entries) = std::fs::read_dir(out) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if !files.iter().any(|(n, _)| *n == name) {
+                bail!(
+                    "--out {}: the folder already holds {name}, which would be read as part of the drill; \
+                     choose a new or empty folder",
+                    out.display()
+                );
+            }
+        }
+    }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    for (name, bytes) in formats::folder::write(drill) {
+    for (name, bytes) in files {
         let path = out.join(&name);
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
@@ -321,6 +335,20 @@ pub fn counted(n: usize, what: &str) -> String {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_drill_is_written_only_where_nothing_else_would_be_read_with_it() {
+        let dir = std::env::temp_dir().join(format!("rescuemap-write-folder-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let drill = Drill::default();
+        write_folder(&drill, &dir).unwrap();
+        // Written again over itself: the same files.
+        write_folder(&drill, &dir).unwrap();
+        std::fs::write(dir.join("n01.gpx"), "<gpx/>").unwrap();
+        let e = write_folder(&drill, &dir).unwrap_err().to_string();
+        assert!(e.contains("already holds n01.gpx"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn map_out_is_a_prefix_not_a_folder() {
