@@ -358,8 +358,9 @@ impl std::fmt::Display for KernelTooWide {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let KernelTooWide { key, sigma_m, cell_m, max_m, widening } = *self;
         let (sigma_m, cell_m) = (Num(sigma_m), Num(cell_m));
-        // Three significant digits, rounded down so that the value quoted fits (83.3 m, 0.0333 m).
-        let decimals = if max_m.is_finite() && max_m > 0.0 { (2 - max_m.log10().floor() as i32).max(0) } else { 0 };
+        // A decimal, or three significant digits when that shows more, rounded down so that the
+        // value quoted fits (333.3 m, 83.3 m, 0.0333 m).
+        let decimals = if max_m.is_finite() && max_m > 0.0 { (2 - max_m.log10().floor() as i32).max(1) } else { 1 };
         let scale = 10f64.powi(decimals);
         let max_m = format!("{:.*}", decimals as usize, (max_m * scale).floor() / scale);
         write!(f, "\"{key}\" is {sigma_m}: at {cell_m} m cells it may be at most {max_m} m, or its kernel")?;

@@ -135,15 +135,16 @@ pub enum WindowError {
     #[error("the window length must be a positive number of seconds, got {}", Num(*.0))]
     BadWindow(f64),
     #[error(
-        "the drill lasts {:.0} s, {:.0} windows of {} s; at most {max} are supported",
+        "the drill lasts {:.0} s, {:.0} windows of {} s (window_s); at most {max} are supported (a longer \
+         window_s, or is the clock of one log wrong?)",
         Num(*.duration_s),
         Num(*.windows),
         Num(*.window_s)
     )]
     TooLong { duration_s: f64, window_s: f64, windows: f64, max: usize },
     #[error(
-        "the drill lasts {:.0} s, {windows} windows of {} s for each of its {nodes} nodes; at most {max} node-windows are \
-         supported (is the clock of one log wrong, or would a longer window do?)",
+        "the drill lasts {:.0} s, {windows} windows of {} s (window_s) for each of its {nodes} nodes; at most {max} \
+         node-windows are supported (is the clock of one log wrong, or would a longer window_s do?)",
         Num(*.duration_s),
         Num(*.window_s)
     )]
