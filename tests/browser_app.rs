@@ -1,8 +1,9 @@
 //! The viewer in headless Chromium (wasm-bindgen-test): started on a canvas, fed a drill
 //! through a synthetic drop (the path a user's drop takes: eframe's drop handler, the
 //! browser's asynchronous file read, the intake channel, the formats readers, sliced ingest),
-//! and the fused map it shows compared with the engine run headless on the same drill. Also
-//! the crash message that replaces a blank canvas.
+//! and the fused map it shows compared with the engine run headless on the same drill; a
+//! dropped bundle, read in slices, compared with the readers' drill. Also the crash message
+//! that replaces a blank canvas.
 //!
 //! Run with `CHROMEDRIVER=/usr/bin/chromedriver cargo test --release --target
 //! wasm32-unknown-unknown --test browser_app`.
@@ -105,6 +106,33 @@ async fn a_dropped_drill_is_fused_as_the_engine_fuses_it() {
     assert_eq!(shown.record.weights, expected.record.weights);
     let share = shown.map.obstacle_share();
     assert!(share > 0.0 && share < 1.0, "obstacle share {share}");
+    drop(app);
+    runner.destroy();
+    c.remove();
+}
+
+#[wasm_bindgen_test]
+async fn a_dropped_bundle_is_read_in_slices_to_the_drill_the_readers_give() {
+    let c = canvas("browser-bundle-canvas");
+    let runner = rescuemap::app::start_on("browser-bundle-canvas", false).await.unwrap();
+    sleep_ms(200).await;
+    const BUNDLE: &[u8] = include_bytes!("../sample-logs/field-a.rmap");
+    drop_files(&c, &[("field-a.rmap", BUNDLE)]);
+    // Polled between frames: the files are in, being read, until the drill opens.
+    let mut polls_reading = 0;
+    loop {
+        sleep_ms(5).await;
+        let app = runner.app_mut::<ViewerApp>().unwrap();
+        assert_eq!(app.error(), None);
+        if app.session().is_some() {
+            break;
+        }
+        polls_reading += usize::from(app.busy());
+    }
+    let app = runner.app_mut::<ViewerApp>().unwrap();
+    let expected = rescuemap::formats::load_files(vec![("field-a.rmap".into(), BUNDLE.to_vec())], &Default::default());
+    assert_eq!(app.session().unwrap().drill, expected.unwrap().drill);
+    assert!(polls_reading > 0);
     drop(app);
     runner.destroy();
     c.remove();
