@@ -16,6 +16,7 @@ pub type NodeId = u16;
 
 /// An axis-aligned rectangle in the drill frame, in metres.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Bounds {
     pub min_x: f64,
     pub min_y: f64,

@@ -416,9 +416,16 @@ fn show_everything(h: &mut Harness<'_, ViewerApp>) {
     for method in Method::ALL {
         run(h, Command::SelectMethod(method));
         settle(h);
-        // Every window of the first method, three of the others.
-        let windows: Vec<usize> =
-            if method == Method::ALL[0] { (0..total).collect() } else { vec![0, total / 2, total.saturating_sub(1)] };
+        // Every window of the first method (up to 200 of them, spread over the drill, with the
+        // first and the last: a changed time may make a drill of millions), three of the others.
+        let most = 200;
+        let windows: Vec<usize> = if method != Method::ALL[0] {
+            vec![0, total / 2, total.saturating_sub(1)]
+        } else if total <= most {
+            (0..total).collect()
+        } else {
+            (0..most).map(|i| i * (total - 1) / (most - 1)).collect()
+        };
         for k in windows {
             run(h, Command::Time(TimeCommand::Seek(k)));
             for cell in [0, cells / 3, cells.saturating_sub(1)] {
@@ -574,7 +581,8 @@ fn added_files_keep_the_window_the_view_and_the_warnings() {
     h.state_mut().push(Command::Time(TimeCommand::Seek(20)));
     h.state_mut().push(Command::Pin(Some(5)));
     h.run_steps(2);
-    let view = h.state().session().map(|s| s.config().grid);
+    let grid = h.state().session().map(|s| s.config().grid);
+    let view = h.state().view().clone();
     let log: String = (0..6).map(|i| format!("FLASER 3 1.0 2.0 3.0 {i} 0 0 {i} 0 0 {i}.5 host {i}.5\n")).collect();
     // The viewer's setting that adds logs to the open drill rather than opening them alone.
     h.state_mut().push(Command::SetAddToOpen(true));
@@ -582,8 +590,9 @@ fn added_files_keep_the_window_the_view_and_the_warnings() {
     settle(&mut h);
     let app = h.state();
     assert_eq!(app.session().unwrap().drill.nodes.len(), 4);
-    assert_eq!(app.session().map(|s| s.config().grid), view);
+    assert_eq!(app.session().map(|s| s.config().grid), grid);
     assert_eq!((app.time().window(), app.time().following()), (20, false));
+    assert_eq!((app.view(), app.pinned()), (&view, Some(5)));
     assert!(app.warnings().iter().any(|w| w.contains("new node \"walk\"")), "{:?}", app.warnings());
 }
 

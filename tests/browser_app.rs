@@ -117,9 +117,12 @@ async fn a_dropped_bundle_is_read_in_slices_to_the_drill_the_readers_give() {
     let runner = rescuemap::app::start_on("browser-bundle-canvas", false).await.unwrap();
     sleep_ms(200).await;
     const BUNDLE: &[u8] = include_bytes!("../sample-logs/field-a.rmap");
+    // One slice a frame, so that the 2.6 MB bundle takes ten frames or more whatever the
+    // machine.
+    runner.app_mut::<ViewerApp>().unwrap().limit_steps_per_frame(1);
     drop_files(&c, &[("field-a.rmap", BUNDLE)]);
-    // Polled between frames: the files are in, being read, until the drill opens.
-    let mut polls_reading = 0;
+    // Polled between frames: the share read, until the drill opens.
+    let mut seen = Vec::new();
     loop {
         sleep_ms(5).await;
         let app = runner.app_mut::<ViewerApp>().unwrap();
@@ -127,12 +130,14 @@ async fn a_dropped_bundle_is_read_in_slices_to_the_drill_the_readers_give() {
         if app.session().is_some() {
             break;
         }
-        polls_reading += usize::from(app.busy());
+        seen.extend(app.reading_progress());
     }
     let app = runner.app_mut::<ViewerApp>().unwrap();
     let expected = rescuemap::formats::load_files(vec![("field-a.rmap".into(), BUNDLE.to_vec())], &Default::default());
     assert_eq!(app.session().unwrap().drill, expected.unwrap().drill);
-    assert!(polls_reading > 0);
+    // The bundle was read over several frames, with its progress.
+    assert!(seen.iter().any(|p| *p > 0.0 && *p < 1.0), "{seen:?}");
+    assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
     drop(app);
     runner.destroy();
     c.remove();

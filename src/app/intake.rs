@@ -124,22 +124,40 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
         ctx.request_repaint();
         return;
     }
-    let mut out = Vec::new();
+    let mut out: Vec<(String, Vec<u8>)> = Vec::new();
     let mut failed = None;
+    // What is read is counted too, over the whole drop: a folder's files, and a device or a
+    // pipe, which tell no size beforehand.
+    let limit = crate::formats::Limits::default().max_total_bytes;
+    let mut used = 0u64;
     for f in &files {
+        let room = crate::formats::Limits { max_total_bytes: limit.saturating_sub(used) };
         let path = f.path().to_path_buf();
-        if path.is_dir() {
-            match crate::cli::load::read_path_files(&path, &crate::formats::Limits::default()) {
-                Ok(inner) => out.extend(inner),
-                Err(e) => failed = Some(format!("{e:#}")),
-            }
-            continue;
-        }
         let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-        match f.bytes() {
-            Ok(bytes) => out.push((name, bytes)),
-            Err(e) => failed = Some(format!("{name}: cannot read the file: {e}")),
+        // A folder, or a file on disk (named by its file name); a drop without a path gives its bytes.
+        let read = if path.exists() {
+            crate::cli::load::read_path_files(&path, &room).map_err(|e| format!("{e:#}"))
+        } else {
+            f.bytes().map(|b| vec![(name.clone(), b)]).map_err(|e| format!("{name}: cannot read the file: {e}"))
+        };
+        match read {
+            Ok(inner) => {
+                used = used.saturating_add(inner.iter().map(|(_, b)| b.len() as u64).sum());
+                out.extend(inner);
+            }
+            Err(e) => {
+                failed = Some(e);
+                break;
+            }
         }
+    }
+    if failed.is_none()
+        && let Some(refused) = refused_by_size(out.iter().map(|(n, b)| (n.as_str(), b.len() as u64)))
+    {
+        failed = match refused {
+            Delivery::Failed(e) => Some(e),
+            _ => None,
+        };
     }
     let _ = tx.send(match failed {
         Some(e) => Delivery::Failed(e),

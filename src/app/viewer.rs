@@ -71,6 +71,8 @@ pub struct ViewerApp {
     queued: std::collections::VecDeque<Queued>,
     /// A new drill's files being read, a slice a frame (a lone bundle), and their names.
     pub(super) reading: Option<(formats::Loading, Vec<String>)>,
+    /// The time reading took in this frame, out of the budget fusing has.
+    spent_reading: Duration,
     pub(super) error: Option<String>,
     pub(super) warnings: Vec<String>,
     pub(super) status: Option<String>,
@@ -121,6 +123,7 @@ impl ViewerApp {
             intake: Intake::default(),
             queued: Default::default(),
             reading: None,
+            spent_reading: Duration::ZERO,
             error: None,
             warnings: Vec::new(),
             status: None,
@@ -175,6 +178,21 @@ impl ViewerApp {
     /// The warnings under the toolbar: what reading the open drill's files skipped or assumed.
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+
+    /// The share of a new drill's files read so far, while a bundle is read in slices.
+    pub fn reading_progress(&self) -> Option<f32> {
+        self.reading.as_ref().and_then(|(l, _)| l.progress())
+    }
+
+    /// The map's pan and zoom.
+    pub fn view(&self) -> &MapView {
+        &self.view
+    }
+
+    /// The cell whose inspector is pinned.
+    pub fn pinned(&self) -> Option<usize> {
+        self.pinned
     }
 
     /// Caps each frame's ingest, and its reading of a bundle, at `steps` steps (at least one), on
@@ -308,8 +326,10 @@ impl ViewerApp {
         let mut steps = 0;
         let result = loop {
             steps += 1;
-            match loading.step(formats::bundle::STEP_BYTES) {
-                Ok(None) if start.elapsed() < budget && self.steps_per_frame.is_none_or(|most| steps < most) => {}
+            let step = loading.step(formats::bundle::STEP_BYTES);
+            self.spent_reading = start.elapsed();
+            match step {
+                Ok(None) if self.spent_reading < budget && self.steps_per_frame.is_none_or(|most| steps < most) => {}
                 Ok(None) => return,
                 done => break done,
             }
@@ -348,12 +368,17 @@ impl ViewerApp {
                     // added files' after them), and so do the window shown, the view and the
                     // pinned cell, where the site's grid is the same.
                     let (name, grid) = (s.name.clone(), s.config().grid);
-                    let mut warnings = s.warnings.clone();
+                    // Those about the whole drill come again with the added files, as they now
+                    // are.
+                    let whole = formats::drill_warnings(&s.drill);
+                    let mut warnings: Vec<String> = s.warnings.iter().filter(|w| !whole.contains(w)).cloned().collect();
                     warnings.extend(l.warnings);
                     let (k, following, view, pinned) =
                         (self.time.window(), self.time.following(), self.view.clone(), self.pinned);
+                    let generation = self.generation;
                     self.open_drill(name, l.drill, warnings);
-                    if self.session.as_ref().is_some_and(|s| s.config().grid == grid) {
+                    // Only for the drill with the files added (setting it up may fail).
+                    if self.generation != generation && self.session.as_ref().is_some_and(|s| s.config().grid == grid) {
                         if !following {
                             self.time.apply(TimeCommand::FollowUntil(k));
                         }
@@ -376,10 +401,14 @@ impl ViewerApp {
         let method = self.settings.method;
         let Some(s) = &mut self.session else { return };
         let budget = ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 });
+        // Reading a new drill's files shares the frame's budget: what it took is not fused.
+        let reading = std::mem::take(&mut self.spent_reading);
+        let budget = budget.saturating_sub(reading);
         let start = Instant::now();
         let (mut n, mut steps) = (0, 0);
-        // At least one step a frame; then another only if one more like the last fits.
-        loop {
+        // At least one step a frame (none when reading took the budget); then another only if
+        // one more like the last fits.
+        while !budget.is_zero() {
             let t = Instant::now();
             match s.step(method) {
                 Work::Idle => break,

@@ -54,7 +54,9 @@ pub fn write_folder(drill: &Drill, out: &Path) -> Result<()> {
     if let Ok(entries) = std::fs::read_dir(out) {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
-            if !files.iter().any(|(n, _)| *n == name) {
+            // What the readers pass over (maps written beside the drill, notes, hidden files)
+            // may stay.
+            if !files.iter().any(|(n, _)| *n == name) && !formats::is_junk(&name) {
                 bail!(
                     "--out {}: the folder already holds {name}, which would be read as part of the drill; \
                      choose a new or empty folder",
@@ -274,7 +276,7 @@ pub fn eval(
     }
     outln!();
     for (i, t) in times.iter().enumerate() {
-        out!("{:>10}", seconds(*t));
+        out!("{:>10}", seconds(*t).to_string());
         for m in &report.methods {
             match m.points.get(i) {
                 Some(p) => out!(" {:>11.1} % {:>4.0} %", 100.0 * p.crr, 100.0 * p.path_recognition),

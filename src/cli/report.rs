@@ -112,6 +112,7 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
         spec.duration_s.map_or(String::new(), |d| format!(" --duration {d}")),
         spec.out_dir.display()
     );
+    let mut charts_written: Vec<String> = Vec::new();
     for (si, path) in spec.scenarios.iter().enumerate() {
         let mine: Vec<&Run> = runs.iter().filter(|r| r.scenario == si).collect();
         let Some(first) = mine.first() else { continue };
@@ -166,12 +167,11 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
         }
         let _ = writeln!(md, " |");
         // Scenarios from different folders may share a file name; each gets a chart of its own.
-        let stem_of = |p: &std::path::PathBuf| p.file_stem().and_then(|s| s.to_str()).map(str::to_string);
-        let chart = if spec.scenarios[..si].iter().any(|p| stem_of(p).as_deref() == Some(stem)) {
-            format!("{stem}-{}-crr.svg", si + 1)
-        } else {
-            format!("{stem}-crr.svg")
-        };
+        let chart = (1..)
+            .map(|k| if k == 1 { format!("{stem}-crr.svg") } else { format!("{stem}-{k}-crr.svg") })
+            .find(|c| !charts_written.contains(c))
+            .unwrap_or_default();
+        charts_written.push(chart.clone());
         let chart_path = charts.join(&chart);
         std::fs::write(&chart_path, rate_chart(&format!("{stem}: CRR over time"), "time (s)", &series, 0.5))
             .with_context(|| format!("cannot write {}", chart_path.display()))?;

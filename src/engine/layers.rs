@@ -360,9 +360,13 @@ impl std::fmt::Display for KernelTooWide {
         let (sigma_m, cell_m) = (Num(sigma_m), Num(cell_m));
         // A decimal, or three significant digits when that shows more, rounded down so that the
         // value quoted fits (333.3 m, 83.3 m, 0.0333 m).
-        let decimals = if max_m.is_finite() && max_m > 0.0 { (2 - max_m.log10().floor() as i32).max(1) } else { 1 };
-        let scale = 10f64.powi(decimals);
-        let max_m = format!("{:.*}", decimals as usize, (max_m * scale).floor() / scale);
+        let max_m = if (1e-3..1e15).contains(&max_m) {
+            let decimals = (2 - max_m.log10().floor() as i32).max(1);
+            let scale = 10f64.powi(decimals);
+            format!("{:.*}", decimals as usize, (max_m * scale).floor() / scale)
+        } else {
+            Num(max_m).to_string()
+        };
         write!(f, "\"{key}\" is {sigma_m}: at {cell_m} m cells it may be at most {max_m} m, or its kernel")?;
         if widening != 1.0 {
             write!(f, " (the widest indoor bin's, {}σ)", Num(widening))?;

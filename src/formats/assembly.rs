@@ -263,7 +263,7 @@ const LONG_GAP_S: f64 = 3600.0;
 /// an hour and over half the drill). Its windows are all made, fused and kept like any others
 /// (a stray fix three weeks off makes two million of them, 1.5 GB natively), and such a gap
 /// is more often one log's wrong clock or date than a real pause.
-fn long_gap_warning(d: &Drill) -> Option<String> {
+pub(crate) fn long_gap_warning(d: &Drill) -> Option<String> {
     let mut t: Vec<f64> = (d.fixes.iter().map(|f| f.t_s))
         .chain(d.beacons.iter().map(|b| b.t_s()))
         .chain(d.scans.iter().map(|s| s.t_s))

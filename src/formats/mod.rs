@@ -28,9 +28,9 @@ mod unpack;
 pub mod wgs84;
 
 pub use error::{At, ErrorKind, FormatError, MAX_BAD_FRACTION};
-pub use unpack::check_sizes;
 #[cfg(feature = "app")]
 pub(crate) use unpack::size_text;
+pub use unpack::{check_sizes, is_junk};
 
 use assembly::{Assembly, NodeMode};
 use unpack::InFile;
@@ -426,6 +426,12 @@ fn assembled(mut asm: Assembly, name: String) -> Result<Loaded, FormatError> {
         asm.drill.config.name = name;
     }
     asm.finish("drill")
+}
+
+/// The warnings about a whole drill (not about one of its files) that reading gives: those
+/// [`add_files`] gives again, computed afresh, for the drill with the files added.
+pub fn drill_warnings(d: &Drill) -> Vec<String> {
+    assembly::long_gap_warning(d).into_iter().collect()
 }
 
 /// Adds single files (a GPX for a node, a CARMEN log, a table) to the open drill. The result

@@ -293,7 +293,7 @@ fn common_dir<'a>(paths: impl Iterator<Item = &'a str>) -> String {
 /// Files that come along with folders and archives but are never drill data: hidden files,
 /// macOS resource forks, documents and pictures (also the maps `rescuemap fuse --map-out`
 /// writes, `.pgm` beside its `.yaml` and `.png`, when they are written into the drill folder).
-pub(crate) fn is_junk(path: &str) -> bool {
+pub fn is_junk(path: &str) -> bool {
     const EXTENSIONS: [&str; 21] = [
         ".md", ".txt", ".pdf", ".png", ".jpg", ".jpeg", ".gif", ".html", ".htm", ".yaml", ".yml", ".toml", ".py",
         ".sh", ".rtf", ".doc", ".docx", ".odt", ".ini", ".db", ".pgm",

@@ -48,15 +48,21 @@ pub(crate) fn dist_to_segment(p: Xy, a: Xy, b: Xy) -> f64 {
 
 /// Whether the closed segments p–q and a–b share a point.
 pub(crate) fn segments_touch(p: Xy, q: Xy, a: Xy, b: Xy) -> bool {
-    let d1 = cross(sub(q, p), sub(a, p));
-    let d2 = cross(sub(q, p), sub(b, p));
-    let d3 = cross(sub(b, a), sub(p, a));
-    let d4 = cross(sub(b, a), sub(q, a));
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
+    if segments_cross(p, q, a, b) {
         return true;
     }
     let on = |a: Xy, b: Xy, p: Xy| dist_to_segment(p, a, b) < 1e-9;
     on(p, q, a) || on(p, q, b) || on(a, b, p) || on(a, b, q)
+}
+
+/// Whether the segments p–q and a–b cross at a point inside both (not where one ends, and not
+/// along a shared stretch).
+pub(crate) fn segments_cross(p: Xy, q: Xy, a: Xy, b: Xy) -> bool {
+    let d1 = cross(sub(q, p), sub(a, p));
+    let d2 = cross(sub(q, p), sub(b, p));
+    let d3 = cross(sub(b, a), sub(p, a));
+    let d4 = cross(sub(b, a), sub(q, a));
+    ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
 }
 
 /// Why a ring is unusable as a polygon boundary, if it is.

@@ -226,6 +226,10 @@ struct Walker<'a> {
 /// Bounds the number of legs so that no input can make a walk loop forever.
 const MAX_LEGS: usize = 10_000_000;
 
+/// The most track points all the walks of a scenario may need (about 50 bytes each), checked
+/// when the site is built, well below [`MAX_LEGS`] for any one node.
+pub(crate) const MAX_TRACK_POINTS: usize = 20_000_000;
+
 impl Walker<'_> {
     fn start_at(&mut self, v: usize) {
         self.at = v;

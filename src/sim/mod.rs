@@ -116,7 +116,7 @@ pub fn simulate_run(scenario: &Scenario, seed: u64) -> Result<SimRun, SimError> 
         }
     }
     scans.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
-    let beacons = radio::beacons(&site, &scenario.radio, &tracks, duration_s, &mut radio_rngs);
+    let beacons = radio::beacons(&site, &scenario.radio, &tracks, duration_s, &mut radio_rngs)?;
 
     let m = &scenario.map;
     let config = DrillConfig {

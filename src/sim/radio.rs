@@ -18,9 +18,13 @@
 //! inside R; short links through thin buildings and links that just graze a corner produce
 //! successes through obstacles. Not modelled: reflections, collisions and carrier sense.
 
+use super::SimError;
 use super::geometry::{Crossings, Stamps, WallGrid, Xy, dist};
 use super::scenario::RadioSpec;
+use super::scenario::field;
 use crate::drill::{BeaconEvent, NodeId};
+use crate::formats::capacity;
+use crate::num::Num;
 
 /// The propagation of one link, without the random shadowing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -146,14 +150,15 @@ impl RadioModel {
 
 /// The beacon log: every node transmits every `beacon_interval_s` from a random phase; each
 /// other node decodes a beacon when the link margin plus a shadowing draw is positive. Rows
-/// are sorted by time, a transmission before its receptions.
+/// are sorted by time, a transmission before its receptions. A log that would pass what a
+/// drill holds ([`capacity::MAX_BEACON_EVENTS`]) is refused as soon as it does.
 pub(crate) fn beacons(
     site: &super::Site,
     spec: &RadioSpec,
     tracks: &[super::Track],
     duration_s: f64,
     rngs: &mut [crate::rng::Rng],
-) -> Vec<BeaconEvent> {
+) -> Result<Vec<BeaconEvent>, SimError> {
     let mut slots: Vec<(i64, usize, u32)> = Vec::new();
     for (i, rng) in rngs.iter_mut().enumerate() {
         let phase_s = rng.uniform() * spec.beacon_interval_s;
@@ -171,7 +176,7 @@ pub(crate) fn beacons(
     let model = &site.radio;
     let mut stamps = Stamps::default();
     let mut cache = CornerCache::default();
-    let mut out = Vec::with_capacity(slots.len() * 4);
+    let mut out = Vec::with_capacity((slots.len() * 4).min(capacity::MAX_BEACON_EVENTS + 1));
     let mut here = vec![[0.0; 2]; tracks.len()];
     for (t_ms, i, seq) in slots {
         let t_s = t_ms as f64 / 1000.0;
@@ -190,8 +195,20 @@ pub(crate) fn beacons(
                 out.push(BeaconEvent { t_ms, sender: i as NodeId, seq, receiver: Some(j as NodeId) });
             }
         }
+        if out.len() > capacity::MAX_BEACON_EVENTS {
+            return Err(field(
+                "team.nodes",
+                &format!(
+                    "{} nodes hear each other more than the {} beacon events a drill holds by t = {} s: \
+                     fewer nodes, a shorter duration_s or a longer radio.beacon_interval_s",
+                    tracks.len(),
+                    capacity::MAX_BEACON_EVENTS,
+                    Num(t_s)
+                ),
+            ));
+        }
     }
-    out
+    Ok(out)
 }
 
 /// ITU-R P.526 approximation of the single knife-edge loss, in dB.

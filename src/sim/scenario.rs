@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::SimError;
 use crate::drill::Bounds;
+use crate::formats::capacity;
 use crate::num::Num;
 
 /// A whole simulated drill.
@@ -356,7 +357,8 @@ impl Scenario {
             "the field may be at most 20 km on a side",
         )?;
         in_range(self.duration_s, 1e-3, 7.0 * 86_400.0, "duration_s")?;
-        parse_rfc3339(&self.start).ok_or_else(|| field("start", "expected an RFC 3339 time"))?;
+        crate::formats::rfc3339::parse(&self.start)
+            .map_err(|e| field("start", &format!("expected an RFC 3339 time such as 2026-11-03T09:00:00Z: {e}")))?;
         for (i, bld) in self.buildings.iter().enumerate() {
             in_range(bld.wall_loss_db, 0.0, 200.0, &format!("buildings[{i}].wall_loss_db"))?;
             in_range(bld.inner_wall_loss_db, 0.0, 200.0, &format!("buildings[{i}].inner_wall_loss_db"))?;
@@ -395,7 +397,7 @@ impl Scenario {
         in_range(t.speed_mean_mps, 0.05, 20.0, "team.speed_mean_mps")?;
         in_range(t.speed_std_mps, 0.0, t.speed_mean_mps, "team.speed_std_mps")?;
         if let Mobility::Emergency { exploration, conveyance, dwell_s, .. } = &t.mobility {
-            if exploration + conveyance != t.nodes {
+            if exploration.checked_add(*conveyance) != Some(t.nodes) {
                 return Err(field(
                     "team.mobility",
                     &format!(
@@ -431,20 +433,36 @@ impl Scenario {
         in_range(l.tilt_probability, 0.0, 1.0, "sensors.lrs.tilt_probability")?;
         in_range(l.tilt_min_deg, 0.01, 89.0, "sensors.lrs.tilt_min_deg")?;
         in_range(l.tilt_max_deg, l.tilt_min_deg, 89.0, "sensors.lrs.tilt_max_deg")?;
-        let fixes = self.duration_s * g.rate_hz * self.team.nodes as f64;
-        if fixes > 5e7 {
-            return Err(field("sensors.gps.rate_hz", &format!("{fixes:.0} position fixes (limit 50 million)")));
-        }
+        // What the readers hold (formats::capacity), so that a drill is refused before it is
+        // simulated rather than after: a fix per node and GPS tick, a transmission per node and
+        // beacon interval, a scan per scanner and LRS tick. Receptions depend on the walks and
+        // are counted as they are decided.
         let n = self.team.nodes as f64;
-        let links = self.duration_s / self.radio.beacon_interval_s * n * (n - 1.0);
-        if links > 2e9 {
+        let fixes = self.duration_s * g.rate_hz * n;
+        if fixes > capacity::MAX_FIXES as f64 {
+            return Err(field(
+                "sensors.gps.rate_hz",
+                &format!("{fixes:.0} position fixes, more than the {} a drill holds", capacity::MAX_FIXES),
+            ));
+        }
+        let sent = self.duration_s / self.radio.beacon_interval_s * n;
+        if sent > capacity::MAX_BEACON_EVENTS as f64 {
             return Err(field(
                 "radio.beacon_interval_s",
-                &format!("{links:.0} beacon receptions to decide (limit 2 billion)"),
+                &format!(
+                    "{sent:.0} beacon transmissions, more than the {} events a drill holds",
+                    capacity::MAX_BEACON_EVENTS
+                ),
             ));
         }
         // The drill holds every beam in memory: refuse what would not fit rather than abort.
         let scans = self.duration_s * l.rate_hz * self.team.lrs_nodes as f64;
+        if scans > capacity::MAX_SCANS as f64 {
+            return Err(field(
+                "sensors.lrs.rate_hz",
+                &format!("{scans:.0} scans, more than the {} a drill holds", capacity::MAX_SCANS),
+            ));
+        }
         let bytes = scans * (self.beam_count() as f64 * 4.0 + 100.0);
         if bytes > 6e9 {
             return Err(field(
@@ -455,16 +473,17 @@ impl Scenario {
         Ok(())
     }
 
-    /// Beams per scan: the field of view divided into steps, both ends included.
+    /// Beams per scan: the field of view divided into steps, both ends included when the step
+    /// divides it (270° in 0.25° steps: 1081 beams), and never a beam beyond its end.
     pub fn beam_count(&self) -> usize {
         let l = &self.sensors.lrs;
-        let n = (l.fov_deg / l.step_deg).round();
+        let n = (l.fov_deg / l.step_deg * (1.0 + 1e-12)).floor();
         if n.is_finite() && n >= 0.0 { n as usize + 1 } else { 1 }
     }
 
     /// `start` as seconds since the Unix epoch.
     pub fn start_unix_s(&self) -> Option<f64> {
-        parse_rfc3339(&self.start)
+        crate::formats::rfc3339::parse(&self.start).ok()
     }
 }
 
@@ -488,76 +507,23 @@ pub(crate) fn in_range(v: f64, lo: f64, hi: f64, name: &str) -> Result<(), SimEr
     }
 }
 
-/// Seconds since the Unix epoch of `YYYY-MM-DDTHH:MM:SS[.fff](Z|±HH:MM)`.
-pub fn parse_rfc3339(text: &str) -> Option<f64> {
-    let s = text.trim();
-    let b = s.as_bytes();
-    if b.len() < 20 || b[4] != b'-' || b[7] != b'-' || !matches!(b[10], b'T' | b't' | b' ') {
-        return None;
-    }
-    if b[13] != b':' || b[16] != b':' {
-        return None;
-    }
-    let num = |r: std::ops::Range<usize>| -> Option<i64> {
-        let part = s.get(r)?;
-        if part.bytes().all(|c| c.is_ascii_digit()) { part.parse().ok() } else { None }
-    };
-    let (year, month, day) = (num(0..4)?, num(5..7)?, num(8..10)?);
-    let (hour, minute, second) = (num(11..13)?, num(14..16)?, num(17..19)?);
-    if !(1..=12).contains(&month) || !(1..=31).contains(&day) || hour > 23 || minute > 59 || second > 60 {
-        return None;
-    }
-    let mut rest = &s[19..];
-    let mut frac = 0.0;
-    if let Some(r) = rest.strip_prefix('.') {
-        let digits = r.bytes().take_while(|c| c.is_ascii_digit()).count();
-        if digits == 0 {
-            return None;
-        }
-        frac = format!("0.{}", &r[..digits]).parse().ok()?;
-        rest = &r[digits..];
-    }
-    let offset_s = match rest {
-        "Z" | "z" => 0,
-        _ => {
-            let ob = rest.as_bytes();
-            if ob.len() != 6 || !matches!(ob[0], b'+' | b'-') || ob[3] != b':' {
-                return None;
-            }
-            let oh: i64 = rest.get(1..3)?.parse().ok()?;
-            let om: i64 = rest.get(4..6)?.parse().ok()?;
-            let sign = if ob[0] == b'-' { -1 } else { 1 };
-            sign * (oh * 3600 + om * 60)
-        }
-    };
-    let days = days_from_civil(year, month, day);
-    let secs = days * 86_400 + hour * 3600 + minute * 60 + second - offset_s;
-    Some(secs as f64 + frac)
-}
-
-/// Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's algorithm).
-fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
-    let y = if m <= 2 { y - 1 } else { y };
-    let era = y.div_euclid(400);
-    let yoe = y - era * 400;
-    let mp = (m + 9) % 12;
-    let doy = (153 * mp + 2) / 5 + d - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    era * 146_097 + doe - 719_468
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn rfc3339_known_instants() {
-        // 2000-01-01T00:00:00Z is 946 684 800 s after the epoch (a well-known constant).
-        assert_eq!(parse_rfc3339("2000-01-01T00:00:00Z"), Some(946_684_800.0));
-        // Osaka is UTC+9: the same instant written in local time.
-        assert_eq!(parse_rfc3339("2000-01-01T09:00:00+09:00"), Some(946_684_800.0));
-        assert_eq!(parse_rfc3339("1970-01-01T00:00:00.5Z"), Some(0.5));
-        assert_eq!(parse_rfc3339("2000-13-01T00:00:00Z"), None);
-        assert_eq!(parse_rfc3339("yesterday"), None);
+    fn the_start_is_a_real_instant() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/field-a.json")).unwrap();
+        let with_start = |start: &str| {
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            v["start"] = serde_json::Value::String(start.to_string());
+            Scenario::from_json(&v.to_string())
+        };
+        // Osaka is UTC+9: 2000-01-01T00:00:00Z, 946 684 800 s after the epoch.
+        assert_eq!(with_start("2000-01-01T09:00:00+09:00").unwrap().start_unix_s(), Some(946_684_800.0));
+        for bad in ["2013-02-30T10:00:00Z", "2013-11-20T10:00:00+99:00", "2000-13-01T00:00:00Z", "yesterday"] {
+            let e = with_start(bad).unwrap_err().to_string();
+            assert!(e.starts_with("scenario field `start`: expected an RFC 3339 time"), "{bad}: {e}");
+        }
     }
 }

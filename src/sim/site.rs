@@ -8,12 +8,15 @@
 //! intersections and dead ends.
 
 use super::SimError;
-use super::geometry::{Stamps, Wall, WallGrid, Xy, dist, point_in_ring, ring_edges, ring_problem, walls_of_rings};
+use super::geometry::{
+    Stamps, Wall, WallGrid, Xy, dist, point_in_ring, ring_edges, ring_problem, segments_cross, walls_of_rings,
+};
 use super::mobility::{GraphEdge, PathGraph};
 use super::radio::{CornerCache, LinkBudget, RadioModel};
 use super::scenario::{Scenario, field};
 use super::sensors::Beams;
 use crate::drill::{Bounds, Polygon, Truth};
+use crate::num::Num;
 
 /// Side of the wall grid's cells: a few walls per cell in a built-up field, and few empty
 /// cells for a ray to step through (1 m and 4 m cells were both slower for the DDA).
@@ -59,10 +62,44 @@ impl Site {
                 if let Some(j) = ring.iter().position(|&p| !point_in_ring(&b.outline, p) && !on_outline(p)) {
                     return Err(field(&format!("{cname}[{j}]"), &format!("lies outside building '{}'", b.name)));
                 }
+                // An edge leaves the building where it crosses the outline, and, through a notch
+                // whose corner it only touches, at some point along it (looked at every 0.25 m).
                 for (p, q) in ring_edges(ring) {
-                    let mid = [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0];
-                    if !point_in_ring(&b.outline, mid) && !on_outline(mid) {
+                    let crosses = ring_edges(&b.outline).any(|(a, o)| segments_cross(p, q, a, o));
+                    let steps = (dist(p, q) / 0.25).ceil().max(1.0) as usize;
+                    let outside = (0..=steps).any(|k| {
+                        let f = k as f64 / steps as f64;
+                        let x = [p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])];
+                        !point_in_ring(&b.outline, x) && !on_outline(x)
+                    });
+                    if crosses || outside {
                         return Err(field(&cname, &format!("leaves building '{}'", b.name)));
+                    }
+                }
+            }
+            // Corridors may share a stretch of edge (a junction), not floor: walls would stand
+            // inside walkable space.
+            for (c, ring) in b.corridors.iter().enumerate() {
+                for (d, other) in b.corridors.iter().enumerate().skip(c + 1) {
+                    let on_edge =
+                        |r: &[Xy], x: Xy| ring_edges(r).any(|(a, o)| super::geometry::dist_to_segment(x, a, o) < 1e-6);
+                    let crossing =
+                        ring_edges(ring).any(|(p, q)| ring_edges(other).any(|(a, o)| segments_cross(p, q, a, o)));
+                    let inside = |r: &[Xy], s: &[Xy]| s.iter().any(|&x| point_in_ring(r, x) && !on_edge(r, x));
+                    // Rings equal or nested without a vertex strictly inside: their centroids.
+                    let centre = |r: &[Xy]| {
+                        let n = r.len() as f64;
+                        [r.iter().map(|x| x[0]).sum::<f64>() / n, r.iter().map(|x| x[1]).sum::<f64>() / n]
+                    };
+                    let nested = point_in_ring(ring, centre(other)) && point_in_ring(other, centre(ring));
+                    if crossing || inside(ring, other) || inside(other, ring) || nested {
+                        return Err(field(
+                            &format!("buildings[{i}].corridors[{d}]"),
+                            &format!(
+                                "overlaps corridors[{c}] of building '{}': draw them as one ring, or as rings that share an edge",
+                                b.name
+                            ),
+                        ));
                     }
                 }
             }
@@ -160,6 +197,25 @@ impl Site {
         let parts = components(&g, &all);
         if parts > 1 {
             return Err(field("paths.edges", &format!("the path graph falls into {parts} separate parts")));
+        }
+        // Every edge walked is a point of a node's track: walking the shortest edge at a fast
+        // pace (six standard deviations above the mean) for the whole drill must stay within
+        // the walk's bound of legs, or a node would stop on the way.
+        let shortest = g.edges.iter().map(|e| e.length_m).fold(f64::INFINITY, f64::min);
+        let t = &s.team;
+        let legs = s.duration_s * (t.speed_mean_mps + 6.0 * t.speed_std_mps) / shortest;
+        if legs * t.nodes as f64 > super::mobility::MAX_TRACK_POINTS as f64 {
+            return Err(field(
+                "paths.edges",
+                &format!(
+                    "edges as short as {} m walked by {} nodes for {} s make up to {legs:.0} legs each, more than \
+                     the walks hold ({} in all): lengthen the shortest edges or shorten duration_s",
+                    Num(shortest),
+                    t.nodes,
+                    Num(s.duration_s),
+                    super::mobility::MAX_TRACK_POINTS
+                ),
+            ));
         }
         Ok(g)
     }
