@@ -455,6 +455,14 @@ impl Scenario {
                 ),
             ));
         }
+        // Each transmission is decided for every other node: minutes of work at this cap.
+        let links = sent * (n - 1.0);
+        if links > 2e9 {
+            return Err(field(
+                "radio.beacon_interval_s",
+                &format!("{links:.0} beacon receptions to decide (limit 2 billion)"),
+            ));
+        }
         // The drill holds every beam in memory: refuse what would not fit rather than abort.
         let scans = self.duration_s * l.rate_hz * self.team.lrs_nodes as f64;
         if scans > capacity::MAX_SCANS as f64 {
