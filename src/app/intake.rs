@@ -151,13 +151,10 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
             }
         }
     }
-    if failed.is_none()
-        && let Some(refused) = refused_by_size(out.iter().map(|(n, b)| (n.as_str(), b.len() as u64)))
-    {
-        failed = match refused {
-            Delivery::Failed(e) => Some(e),
-            _ => None,
-        };
+    // Files given by their bytes (no path) are counted once they are in.
+    if failed.is_none() {
+        let sizes = out.iter().map(|(n, b)| (n.as_str(), b.len() as u64));
+        failed = crate::formats::check_sizes(sizes, &crate::formats::Limits::default()).err().map(|e| e.to_string());
     }
     let _ = tx.send(match failed {
         Some(e) => Delivery::Failed(e),

@@ -163,7 +163,7 @@ fn progress_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Command>) 
     let loading = app.loading();
     let (text, fraction) = if app.intake.waiting() {
         (format!("Reading {}…", app.intake.reading()), 0.0)
-    } else if let Some(fraction) = app.reading.as_ref().and_then(|(l, _)| l.progress()) {
+    } else if let Some(fraction) = app.reading_progress() {
         let names = app.reading.as_ref().map(|(_, n)| n.join(", ")).unwrap_or_default();
         (format!("Reading {names}… {:.0} %", fraction * 100.0), fraction)
     } else if app.reading_files() {

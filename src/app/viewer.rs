@@ -318,10 +318,15 @@ impl ViewerApp {
         self.parse(q.files);
     }
 
+    /// The time the engine's work and a new drill's reading may take together in this frame.
+    fn frame_budget(&self) -> Duration {
+        ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 })
+    }
+
     /// Reads the files of a new drill for this frame's share of time (at least one slice).
     fn read_slices(&mut self) {
-        let Some((loading, names)) = &mut self.reading else { return };
-        let budget = ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 });
+        let budget = self.frame_budget();
+        let Some((loading, _)) = &mut self.reading else { return };
         let start = Instant::now();
         let mut steps = 0;
         let result = loop {
@@ -329,19 +334,16 @@ impl ViewerApp {
             let step = loading.step(formats::bundle::STEP_BYTES);
             self.spent_reading = start.elapsed();
             match step {
+                Ok(Some(loaded)) => break Ok(loaded),
+                Err(e) => break Err(e),
                 Ok(None) if self.spent_reading < budget && self.steps_per_frame.is_none_or(|most| steps < most) => {}
                 Ok(None) => return,
-                done => break done,
             }
         };
-        let names = std::mem::take(names);
         self.reading = None;
         match result {
-            Ok(Some(l)) => {
-                let name = if l.drill.config.name.is_empty() { names.join(", ") } else { l.drill.config.name.clone() };
-                self.open_drill(name, l.drill, l.warnings);
-            }
-            Ok(None) => {}
+            // Reading names a drill without a name of its own after its files.
+            Ok(l) => self.open_drill(l.drill.config.name.clone(), l.drill, l.warnings),
             Err(e) => self.error = Some(e.to_string()),
         }
     }
@@ -399,8 +401,8 @@ impl ViewerApp {
 
     fn work(&mut self) {
         let method = self.settings.method;
+        let budget = self.frame_budget();
         let Some(s) = &mut self.session else { return };
-        let budget = ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 });
         // Reading a new drill's files shares the frame's budget: what it took is not fused.
         let reading = std::mem::take(&mut self.spent_reading);
         let budget = budget.saturating_sub(reading);

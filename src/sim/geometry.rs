@@ -46,6 +46,20 @@ pub(crate) fn dist_to_segment(p: Xy, a: Xy, b: Xy) -> f64 {
     dist(p, [a[0] + t * e[0], a[1] + t * e[1]])
 }
 
+/// Whether `p` lies on an edge of `ring`, within `tolerance` metres.
+pub(crate) fn on_ring(ring: &[Xy], p: Xy, tolerance: f64) -> bool {
+    ring_edges(ring).any(|(a, b)| dist_to_segment(p, a, b) < tolerance)
+}
+
+/// Points from `a` to `b` at most `spacing` apart, both ends included.
+pub(crate) fn points_along(a: Xy, b: Xy, spacing: f64) -> impl Iterator<Item = Xy> {
+    let steps = (dist(a, b) / spacing).ceil().max(1.0) as usize;
+    (0..=steps).map(move |j| {
+        let f = j as f64 / steps as f64;
+        [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+    })
+}
+
 /// Whether the closed segments p–q and a–b share a point.
 pub(crate) fn segments_touch(p: Xy, q: Xy, a: Xy, b: Xy) -> bool {
     if segments_cross(p, q, a, b) {

@@ -9,7 +9,8 @@
 
 use super::SimError;
 use super::geometry::{
-    Stamps, Wall, WallGrid, Xy, dist, point_in_ring, ring_edges, ring_problem, segments_cross, walls_of_rings,
+    Stamps, Wall, WallGrid, Xy, dist, on_ring, point_in_ring, points_along, ring_edges, ring_problem, segments_cross,
+    walls_of_rings,
 };
 use super::mobility::{GraphEdge, PathGraph};
 use super::radio::{CornerCache, LinkBudget, RadioModel};
@@ -57,8 +58,7 @@ impl Site {
                 if let Some(m) = ring_problem(ring) {
                     return Err(field(&cname, &m));
                 }
-                let on_outline =
-                    |p: Xy| ring_edges(&b.outline).any(|(a, q)| super::geometry::dist_to_segment(p, a, q) < 1e-6);
+                let on_outline = |p: Xy| on_ring(&b.outline, p, 1e-6);
                 if let Some(j) = ring.iter().position(|&p| !point_in_ring(&b.outline, p) && !on_outline(p)) {
                     return Err(field(&format!("{cname}[{j}]"), &format!("lies outside building '{}'", b.name)));
                 }
@@ -66,12 +66,7 @@ impl Site {
                 // whose corner it only touches, at some point along it (looked at every 0.25 m).
                 for (p, q) in ring_edges(ring) {
                     let crosses = ring_edges(&b.outline).any(|(a, o)| segments_cross(p, q, a, o));
-                    let steps = (dist(p, q) / 0.25).ceil().max(1.0) as usize;
-                    let outside = (0..=steps).any(|k| {
-                        let f = k as f64 / steps as f64;
-                        let x = [p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])];
-                        !point_in_ring(&b.outline, x) && !on_outline(x)
-                    });
+                    let outside = points_along(p, q, 0.25).any(|x| !point_in_ring(&b.outline, x) && !on_outline(x));
                     if crosses || outside {
                         return Err(field(&cname, &format!("leaves building '{}'", b.name)));
                     }
@@ -81,11 +76,9 @@ impl Site {
             // inside walkable space.
             for (c, ring) in b.corridors.iter().enumerate() {
                 for (d, other) in b.corridors.iter().enumerate().skip(c + 1) {
-                    let on_edge =
-                        |r: &[Xy], x: Xy| ring_edges(r).any(|(a, o)| super::geometry::dist_to_segment(x, a, o) < 1e-6);
                     let crossing =
                         ring_edges(ring).any(|(p, q)| ring_edges(other).any(|(a, o)| segments_cross(p, q, a, o)));
-                    let inside = |r: &[Xy], s: &[Xy]| s.iter().any(|&x| point_in_ring(r, x) && !on_edge(r, x));
+                    let inside = |r: &[Xy], s: &[Xy]| s.iter().any(|&x| point_in_ring(r, x) && !on_ring(r, x, 1e-6));
                     // Rings equal or nested without a vertex strictly inside: their centroids.
                     let centre = |r: &[Xy]| {
                         let n = r.len() as f64;
@@ -179,11 +172,7 @@ impl Site {
                     if !self.grid.clear(xy[u], xy[v]) {
                         return Err(field(&name, &format!("the edge '{}'–'{id}' runs through a wall", chain[k - 1])));
                     }
-                    let steps = (length_m / 0.25).ceil() as usize;
-                    let indoor = (0..=steps).any(|j| {
-                        let f = j as f64 / steps as f64;
-                        self.is_indoor([xy[u][0] + f * (xy[v][0] - xy[u][0]), xy[u][1] + f * (xy[v][1] - xy[u][1])])
-                    });
+                    let indoor = points_along(xy[u], xy[v], 0.25).any(|p| self.is_indoor(p));
                     edges.push(GraphEdge { a: u, b: v, length_m, indoor });
                 }
                 prev = Some(v);
