@@ -257,7 +257,9 @@ impl Drill {
         f.max(b).max(s)
     }
 
-    /// The configured bounds, or the data's extent plus a margin of R_L + 3σ_g.
+    /// The configured bounds, or the extent of the positions plus a margin of R_L + 3σ_g. The
+    /// truth does not move them (the map is of what the team logged, and the score of the
+    /// cells in it); only a drill without a position takes the truth's extent.
     pub fn bounds(&self) -> Bounds {
         if let Some(b) = self.config.bounds {
             return b;
@@ -267,7 +269,8 @@ impl Drill {
         let truth_pts = self.truth.iter().flat_map(|t| {
             t.obstacles.iter().flat_map(|p| p.exterior.iter().copied()).chain(t.paths.iter().flatten().copied())
         });
-        Bounds::around(pts.chain(truth_pts))
+        Bounds::around(pts)
+            .or_else(|| Bounds::around(truth_pts))
             .unwrap_or(Bounds { min_x: 0.0, min_y: 0.0, max_x: 1.0, max_y: 1.0 })
             .expanded(margin)
     }

@@ -443,7 +443,7 @@ mod tests {
                 [rng.range(-reach, reach), rng.range(-reach, reach)]
             };
             let b = [rng.range(-reach, reach), rng.range(-reach, reach)];
-            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let len = libm::hypot(b[0] - a[0], b[1] - a[1]);
             let steps = ((len / 0.25).ceil().max(1.0) as usize).min(1 << 40);
             let near = samples_near_grid(&grid, a, b, steps);
             assert!(near.start <= near.end && near.end <= steps, "{a:?} {b:?}: {near:?} of {steps}");

@@ -7,8 +7,11 @@
 //! below `free_thresh` 0.196). The grid is stored from its south-west corner upwards; an image
 //! starts at its top, so the first image row is the grid's last (the largest y), and the YAML
 //! `origin` is the world position of the image's lower-left pixel corner, as `map_server`
-//! expects. Nothing here touches the file system or the UI: the viewer and the command line
-//! both write what these functions return.
+//! expects. Every cell is one of the two classes: a cell no log reached (M = 0, with α = 0) is
+//! obstacle, as the paper's rule M ≥ α makes it, not `map_server`'s "unknown" (205): a planner
+//! reading the map treats unexplored ground as blocked, and a map early in a drill is mostly
+//! black. Nothing here touches the file system or the UI: the viewer and the command line both
+//! write what these functions return.
 
 use crate::engine::{CellClass, FusedMap};
 use std::io::Write;

@@ -166,7 +166,7 @@ fn the_same_logs_and_seed_give_the_same_bits() {
 }
 
 /// [`fingerprint`] of the adaptive map and weights of the block drill above.
-const FINGERPRINT: u64 = 0x74cf_82de_b7c2_a8f2;
+const FINGERPRINT: u64 = 0x91c5_d01d_7203_7ec0;
 
 /// FNV-1a over the map classes and the weights' bits.
 fn fingerprint(s: &Snapshot) -> u64 {

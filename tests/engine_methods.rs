@@ -94,10 +94,16 @@ fn a_displaced_scan_is_placed_back_within_one_cell() {
     // Scans are taken on the loop 5 m from the building. This checks the placement search, so
     // the map it places against is made from LRS logs with GPS error 0.3 m per axis and no
     // beacons, which puts its surfaces on the walls (communication layers bleed obstacle into
-    // the free space around a building, and a blurred map would move the target).
+    // the free space around a building, and a blurred map would move the target). The drill
+    // declares that GPS error, so the kernel is as narrow as the logs allow: with the default
+    // of √3 m it rounds the building's corners, whose open surroundings the beams without a
+    // return label movable (7 to 13 corner cells movable for these seeds), and scans that see
+    // a corner were placed 1.4 to 1.6 m from the truth.
     let sources = Sources { beacons: false, gps_sigma_m: 0.3, ..Sources::clean() };
     for seed in [5, 6, 7] {
-        displaced_scans_come_back(&block_drill(8, 200.0, sources, seed), seed);
+        let mut block = block_drill(8, 200.0, sources, seed);
+        block.drill.config.gps_sigma_m = sources.gps_sigma_m;
+        displaced_scans_come_back(&block, seed);
     }
 }
 

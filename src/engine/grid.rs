@@ -35,6 +35,14 @@ pub enum GridError {
     TooLarge { width_m: f64, height_m: f64, cell_m: f64, cells: usize, max: usize },
 }
 
+/// Cells enough to cover `n` cell lengths: bounds a whole number of cells wide get exactly
+/// that many, whatever the rounding of their difference ((16.1 − 1.1) / 1 is 15.000000000000002,
+/// not a 16th column outside the bounds).
+fn whole_cells(n: f64) -> f64 {
+    let nearest = n.round();
+    if (n - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest.max(1.0) } else { n.ceil().max(1.0) }
+}
+
 impl GridSpec {
     /// The grid of `cell_m` cells covering `bounds` (the last row and column may stick out).
     pub fn covering(bounds: Bounds, cell_m: f64) -> Result<GridSpec, GridError> {
@@ -51,8 +59,8 @@ impl GridSpec {
         {
             return Err(GridError::BadBounds(bounds));
         }
-        let width = (w / cell_m).ceil().max(1.0);
-        let height = (h / cell_m).ceil().max(1.0);
+        let width = whole_cells(w / cell_m);
+        let height = whole_cells(h / cell_m);
         let cells = width * height;
         if cells > MAX_CELLS as f64 {
             return Err(GridError::TooLarge {
@@ -121,6 +129,21 @@ impl GridSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bounds_of_whole_cells_get_no_cell_outside_them() {
+        for (min, max, cell, cells) in [
+            (1.1, 16.1, 1.0, 15),
+            (4.4, 64.4, 1.0, 60),
+            (0.3, 0.9, 0.1, 6),
+            (-7.7, 2.3, 0.5, 20),
+            (0.0, 10.05, 1.0, 11),
+        ] {
+            let b = Bounds { min_x: min, min_y: min, max_x: max, max_y: max };
+            let g = GridSpec::covering(b, cell).unwrap();
+            assert_eq!((g.width, g.height), (cells, cells), "[{min}, {max}] in cells of {cell} m");
+        }
+    }
 
     #[test]
     fn covering_rounds_up_and_maps_points_to_cells() {

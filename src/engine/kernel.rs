@@ -1,12 +1,16 @@
 //! The position-error kernel e(Δx, Δy) of Eq. 1 and the convolution that spreads labels with it.
 //!
-//! Eq. 1 integrates the density f_g of an isotropic 2-D Gaussian position error N(0, σ²) over
-//! the cell at offset (Δx, Δy). An isotropic Gaussian factorises, so the integral over a square
-//! cell is exactly `e(Δx, Δy) = g(Δx)·g(Δy)` with `g(d) = Φ((d·S + S/2)/σ) − Φ((d·S − S/2)/σ)`.
+//! Eq. 1 integrates the density f_g of the position error over the cell at offset (Δx, Δy). The
+//! paper gives the error as a distance of N(0, σ_g²) in a uniform direction; we read it as the
+//! isotropic 2-D Gaussian of σ per axis (docs/engine.md, "Departures from the paper"). An
+//! isotropic Gaussian factorises, so the integral over a square cell is exactly
+//! `e(Δx, Δy) = g(Δx)·g(Δy)` with `g(d) = Φ((d·S + S/2)/σ) − Φ((d·S − S/2)/σ)`.
 //! Departure from the paper: the paper updates the cells within distance 3σ (a disc); we keep
 //! the square |Δx|, |Δy| ≤ r = ⌈3σ/S⌉ so the kernel stays separable and a layer is two 1-D
 //! passes. The square holds the disc, so no mass the paper keeps is dropped; the corners add
-//! cells whose weight is at most e^(−9/2) of the centre's.
+//! cells whose centres lie beyond 3σ (the density there is at most e^(−9/2) of the centre's;
+//! integrated over a cell larger than σ, their share is larger: 0.018 of the centre cell's at
+//! σ = 0.4 m in 1 m cells).
 
 /// Φ, the standard normal distribution function, through `libm::erf` (bit-identical on every
 /// platform, including wasm).

@@ -412,7 +412,7 @@ impl KernelBank {
         let mut best = 0;
         let mut best_d = f64::INFINITY;
         for (b, &s) in self.indoor_sigmas_m.iter().enumerate() {
-            let d = (sigma_m.max(1e-9) / s.max(1e-9)).ln().abs();
+            let d = libm::log(sigma_m.max(1e-9) / s.max(1e-9)).abs();
             if d < best_d {
                 best = b;
                 best_d = d;

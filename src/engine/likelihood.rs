@@ -37,7 +37,7 @@ pub struct LabelRules {
 pub struct LrsParams {
     /// R_L.
     pub max_range_m: f64,
-    /// The scanner's own reach: ranges at or beyond it are "no return".
+    /// The scanner's own reach: ranges at or beyond it are "no return", as are 0 and less.
     pub reach_m: f64,
 }
 
@@ -55,11 +55,18 @@ pub enum Beam {
 impl LrsParams {
     pub fn classify(&self, range_m: f32) -> Beam {
         let r = range_m as f64;
-        if !(r.is_finite() && r > 0.0) {
+        if !r.is_finite() {
             Beam::Invalid
+        } else if r <= 0.0 {
+            // 0 (or less) is how a scanner, and the simulator, log "no return" (docs/formats.md).
+            Beam::Clear
         } else {
+            // A range is an f32: one logged as R_L itself (10.1 m) reads as the f32 nearest it,
+            // which may lie just past R_L as an f64, and is a surface at R_L all the same.
             match self.surface_m(range_m) {
-                Some(r) if r <= self.max_range_m => Beam::Hit(r),
+                Some(r) if r <= self.max_range_m || range_m <= self.max_range_m as f32 => {
+                    Beam::Hit(r.min(self.max_range_m))
+                }
                 _ => Beam::Clear,
             }
         }
@@ -472,5 +479,23 @@ pub(crate) mod tests {
             at_range > 1000 && at_range_clipped > 200,
             "{at_range} surfaces at R_L, {at_range_clipped} of them clipped"
         );
+    }
+
+    #[test]
+    fn a_range_logged_as_r_l_is_a_surface_at_r_l() {
+        // 10.1 as an f32 is 10.100000381… m, past R_L = 10.1 as an f64.
+        for r_l in [10.0, 10.1, 7.3, 29.999] {
+            let lrs = LrsParams { max_range_m: r_l, reach_m: 30.0 };
+            assert_eq!(lrs.classify(r_l as f32), Beam::Hit(r_l), "R_L {r_l}");
+            assert_eq!(lrs.classify((r_l as f32).next_up()), Beam::Clear, "R_L {r_l}");
+            let below = (r_l as f32).next_down();
+            assert_eq!(lrs.classify(below), Beam::Hit(f64::from(below).min(r_l)), "R_L {r_l}");
+        }
+        // No return: 0 or less, or at or beyond the reach; no measurement: not a number.
+        assert_eq!(LRS.classify(0.0), Beam::Clear);
+        assert_eq!(LRS.classify(-1.0), Beam::Clear);
+        assert_eq!(LRS.classify(30.0), Beam::Clear);
+        assert_eq!(LRS.classify(f32::INFINITY), Beam::Invalid);
+        assert_eq!(LRS.classify(f32::NAN), Beam::Invalid);
     }
 }

@@ -122,6 +122,7 @@ impl Method {
 
 impl std::fmt::Display for Method {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        // `pad`, so that a width in a format string lines up the names.
+        f.pad(self.name())
     }
 }

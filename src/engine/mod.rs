@@ -203,12 +203,8 @@ impl EngineConfig {
         }
         KernelBank::check(c.gps_sigma_m, c.pdr_sigma_m, c.cell_m)?;
         let grid = GridSpec::covering(drill.bounds(), c.cell_m)?;
-        // Checkpoints of the label counts cost about eight channels of u32 per cell; space them
-        // so that they stay within CHECKPOINT_BUDGET for the whole drill (replaying a few dozen
-        // sparse deltas is cheap next to the convolution a snapshot needs anyway).
         let windows = (drill.duration_s().max(0.0) / c.window_s).floor() + 1.0;
-        let per_checkpoint = (grid.len() * 8 * 4) as f64;
-        let checkpoint_every = ((windows * per_checkpoint / CHECKPOINT_BUDGET as f64).ceil() as usize).clamp(16, 4096);
+        let checkpoint_every = checkpoint_spacing(windows, grid.len());
         let window = WindowParams::for_drill(drill);
         let indoor_filter = FilterParams { particles: 64, ..FilterParams::default() };
         Ok(EngineConfig {
@@ -229,6 +225,16 @@ impl EngineConfig {
             seed: 1,
         })
     }
+}
+
+/// Windows between checkpoints of the label counts. A checkpoint costs a u32 per cell for each
+/// channel the drill uses (at most N_CHANNELS; the first, before any label, costs nothing):
+/// spaced so that they stay within CHECKPOINT_BUDGET for the whole drill. Replaying a few dozen
+/// sparse deltas is cheap next to the convolution a snapshot needs anyway; on a large grid,
+/// random access replays more of them rather than holding more copies of the grid.
+fn checkpoint_spacing(windows: f64, cells: usize) -> usize {
+    let per_checkpoint = (cells * layers::N_CHANNELS * 4) as f64;
+    (windows * per_checkpoint / CHECKPOINT_BUDGET as f64).ceil().clamp(16.0, 1e12) as usize
 }
 
 /// What the engine decided in one window.
@@ -368,10 +374,10 @@ impl Engine {
     }
 
     /// The scales s_l the filter's normalised weights divide (raw w_l = normalised w_l / s_l).
-    /// Each starts as the mean of its layer over observed cells; with `relative_weights` it is
-    /// then divided by the layer's empirical weight e_l (`Method::Empirical`) and multiplied by
-    /// the common s̄ = Σ e_l·s_l / 4, so that w = 1 each is the empirical map and the normalised
-    /// layers still average about one.
+    /// Each is the mean m_l of its layer over observed cells; with `relative_weights` it is
+    /// s̄ / e_l instead, e_l the layer's empirical weight (`Method::Empirical`) and s̄ = Σ e_l·m_l
+    /// / 4, so that w = 1 each is the empirical map and the normalised layers still average
+    /// about one.
     fn scales(&self, imp: &Impulses) -> ([f64; 4], [f64; 2]) {
         let mean = |total: f64, support: usize| {
             if total > 0.0 && support > 0 { total / UNIT as f64 / support as f64 } else { 1.0 }
@@ -727,7 +733,7 @@ impl Engine {
         // farthest hit plus the farthest the search moves it, plus the bilinear neighbours.
         let field = self.field.get_or_insert_with(|| vec![0.0; grid.len()]);
         for (_, pose, normals) in &scans {
-            let far = normals.iter().map(|h| h.rel[0].hypot(h.rel[1])).fold(0.0, f64::max);
+            let far = normals.iter().map(|h| libm::hypot(h.rel[0], h.rel[1])).fold(0.0, f64::max);
             let reach = far + surface::search_reach_m(pose.sigma_m, grid.cell_m, &params) + 2.0 * grid.cell_m;
             let [u0, v0] = grid.cell_from_world([pose.xy[0] - reach, pose.xy[1] - reach]);
             let [u1, v1] = grid.cell_from_world([pose.xy[0] + reach, pose.xy[1] + reach]);
@@ -811,4 +817,23 @@ fn raw_weights(
         WeightSet { w_po: w[0], w_pm: w[1], w_co: w[2], w_cm: w[3], alpha: w[weights::ALPHA] },
         IndoorWeightSet { w_po: wi[0], w_pm: wi[1], alpha: wi[weights::ALPHA] },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checkpoints_stay_within_their_budget() {
+        // Windows × cells from the sample drills to 0.1 s windows over 2000 s on 4 million cells
+        // (which a cap on the spacing let grow to 770 MB of checkpoints).
+        for (windows, cells) in
+            [(601.0, 23_800), (3601.0, 4_000_000), (20_001.0, 4_000_000), (2e6, 16_777_216), (1.0, 1)]
+        {
+            let every = checkpoint_spacing(windows, cells);
+            let held = ((windows as usize - 1) / every) * cells * layers::N_CHANNELS * 4;
+            assert!(every >= 16 && held <= CHECKPOINT_BUDGET, "{windows} windows of {cells} cells: {held} bytes");
+        }
+        assert_eq!(checkpoint_spacing(601.0, 23_800), 16);
+    }
 }

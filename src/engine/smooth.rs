@@ -43,6 +43,9 @@ pub fn smooth_outdoor(track: &mut [TrackPoint], params: &SmoothParams) {
     }
 }
 
+/// The most fixes one fit takes: ±4 s of a 30 Hz receiver.
+const MAX_FIT_FIXES: usize = 256;
+
 fn smooth_run(run: &mut [TrackPoint], h: f64) {
     let raw: Vec<(f64, [f64; 2])> = run.iter().filter_map(|p| p.xy.map(|xy| (p.t_s, xy))).collect();
     if raw.len() < 3 {
@@ -56,10 +59,14 @@ fn smooth_run(run: &mut [TrackPoint], h: f64) {
         while hi < raw.len() && raw[hi].0 <= t + h {
             hi += 1;
         }
-        // Weighted least squares of x(τ) = a + b·τ, τ = t_j − t, weights 1 − |τ|/(h + 1 s).
+        // Weighted least squares of x(τ) = a + b·τ, τ = t_j − t, weights 1 − |τ|/(h + 1 s). A
+        // window of more than MAX_FIT_FIXES fixes (a receiver at tens of hertz, or a clock
+        // stuck on one time) is fitted to every n-th of them, so that the work stays linear in
+        // the fixes.
+        let stride = (hi - lo).div_ceil(MAX_FIT_FIXES).max(1);
         let (mut sw, mut st, mut stt) = (0.0, 0.0, 0.0);
         let (mut sx, mut sy, mut stx, mut sty) = (0.0, 0.0, 0.0, 0.0);
-        for &(tj, xy) in &raw[lo..hi] {
+        for &(tj, xy) in raw[lo..hi].iter().step_by(stride) {
             let tau = tj - t;
             let w = 1.0 - tau.abs() / (h + 1.0);
             sw += w;
@@ -127,5 +134,40 @@ mod tests {
         assert_eq!(track[5], indoor_before);
         // Points 0..5 were fitted among themselves: the zig-zag is flattened towards 0.5.
         assert!(track[2].xy.unwrap()[1] > 0.2 && track[2].xy.unwrap()[1] < 0.8);
+    }
+
+    #[test]
+    fn dense_fixes_are_fitted_to_a_bounded_share_and_a_stuck_clock_is_left_alone() {
+        // 100 Hz for 60 s (801 fixes in each ±4 s window): still a straight line, within the
+        // noise a fit of 256 of them leaves.
+        let mut rng = Rng::new(12);
+        let mut track: Vec<TrackPoint> = (0..6000)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                TrackPoint {
+                    t_s: t,
+                    xy: Some([1.5 * t + rng.gaussian(0.0, 5.0), 10.0 + rng.gaussian(0.0, 5.0)]),
+                    indoor: false,
+                    sigma_m: 1.0,
+                }
+            })
+            .collect();
+        smooth_outdoor(&mut track, &SmoothParams { half_window_s: 4.0, max_gap_s: 5.0 });
+        let worst = track[400..5600]
+            .iter()
+            .map(|p| {
+                let xy = p.xy.unwrap();
+                (xy[0] - 1.5 * p.t_s).abs().max((xy[1] - 10.0).abs())
+            })
+            .fold(0.0, f64::max);
+        assert!(worst < 2.5, "worst error after smoothing {worst:.2} m");
+        // 200 000 fixes at one time (a receiver whose clock stopped): no line to fit, the fixes
+        // stay as they are (every fix against every other would be 4·10¹⁰ steps).
+        let stuck: Vec<TrackPoint> = (0..200_000)
+            .map(|i| TrackPoint { t_s: 7.0, xy: Some([i as f64, 0.0]), indoor: false, sigma_m: 1.0 })
+            .collect();
+        let mut smoothed = stuck.clone();
+        smooth_outdoor(&mut smoothed, &SmoothParams { half_window_s: 4.0, max_gap_s: 5.0 });
+        assert_eq!(smoothed, stuck);
     }
 }

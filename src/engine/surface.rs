@@ -318,7 +318,7 @@ fn search(
     // order), re-scored with every normal. Poses whose coarse pass was given up on are scored
     // now if their bound could reach the strongest so far, and given up on again once they
     // cannot: a pose given up on is below the floor, so it could not be the strongest.
-    let far = |s: &[f64; 2]| (s[0] - shift[0]).hypot(s[1] - shift[1]) > params.ambiguity_m;
+    let far = |s: &[f64; 2]| libm::hypot(s[0] - shift[0], s[1] - shift[1]) > params.ambiguity_m;
     let mut strongest: Option<(usize, f64)> = None;
     let stronger = |i: usize, v: f64, than: Option<(usize, f64)>| {
         than.is_none_or(|(j, u)| v.total_cmp(&u).then(i.cmp(&j)) == std::cmp::Ordering::Greater)

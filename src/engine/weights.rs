@@ -21,9 +21,9 @@
 //! Choices the paper leaves open, and why (docs/engine.md has the measurements):
 //! - Scale. M ≥ α is unchanged when all weights and α scale together, so the weights live on
 //!   the simplex Σw = 4 (outdoor) or Σw = 2 (indoor) and multiply normalised layers
-//!   Ĥ_l = H_l / s_l. s_l is the layer's mean over observed cells divided by its empirical
-//!   weight e_l (Section V-B-2, `Method::Empirical`) and times the common Σ e_l·s_l / 4, so that
-//!   w = 1 each is the empirical map at every window and the Ĥ_l still average about one (α is
+//!   Ĥ_l = H_l / s_l. s_l is s̄ / e_l, e_l the layer's empirical weight (Section V-B-2,
+//!   `Method::Empirical`) and s̄ = Σ e_l·m_l / 4 over the layers' means m_l over observed cells,
+//!   so that w = 1 each is the empirical map at every window and the Ĥ_l still average about one (α is
 //!   in units of "one mean cell"). The weights applied to raw H are w_l / s_l, which
 //!   [`Estimate::raw`] returns.
 //! - Prior. The paper's recursion needs P(W^0); the empirical weights are the prior knowledge
@@ -627,7 +627,7 @@ impl WeightFilter {
         // Highest posterior density among the particles: a kernel density estimate with
         // Silverman's bandwidth per dimension (never below the random-walk step), so that the
         // estimate follows the bulk of the posterior rather than its heaviest single particle.
-        let silverman = 1.06 * (particles.len() as f64).powf(-0.2);
+        let silverman = 1.06 * libm::pow(particles.len() as f64, -0.2);
         let steps =
             [self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_w, self.params.step_alpha];
         let h: [f64; 5] = std::array::from_fn(|d| (silverman * std[d]).max(steps[d]));

@@ -234,6 +234,23 @@ fn window_position(track: &[TrackPoint], t0: f64, t1: f64, params: &WindowParams
     position_at(track, 0.5 * (t0 + t1), params.max_gap_s, 0.0)
 }
 
+/// The window of a time: the k with k·Δt ≤ t < (k+1)·Δt, the bounds the windows' fixes are
+/// taken within, computed as they are (`t / Δt` alone can round across a bound: 1.7 / 0.1 rounds
+/// to 17 while 17 × 0.1 is 1.7000000000000002, past 1.7; 4.3 / 0.1 to 42.99999999999999 while
+/// 43 × 0.1 is 4.3). None before 0 and for times that are not finite.
+pub fn window_index(t: f64, dt: f64) -> Option<usize> {
+    if !(t.is_finite() && t >= 0.0) {
+        return None;
+    }
+    let mut k = (t / dt).floor();
+    if k > 0.0 && k * dt > t {
+        k -= 1.0;
+    } else if (k + 1.0) * dt <= t {
+        k += 1.0;
+    }
+    Some(k as usize)
+}
+
 /// Cuts a drill into windows.
 pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, WindowError> {
     let dt = params.window_s;
@@ -255,9 +272,7 @@ pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, Wi
             max: MAX_NODE_WINDOWS,
         });
     }
-    let window_of = |t: f64| -> Option<usize> {
-        if t.is_finite() && t >= 0.0 { Some(((t / dt) as usize).min(n - 1)) } else { None }
-    };
+    let window_of = |t: f64| window_index(t, dt).map(|k| k.min(n - 1));
     let (tracks, pdr_lines) = tracks(drill, params);
     let mut stats = WindowStats::default();
     let mut windows: Vec<Window> = (0..n)
@@ -270,19 +285,31 @@ pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, Wi
         })
         .collect();
 
-    // Beacons: a reception belongs to the window of the transmission it decodes.
-    let mut tx_window: BTreeMap<(NodeId, u32), usize> = BTreeMap::new();
+    // Beacons: a reception belongs to the window of the transmission it decodes. A sender whose
+    // sequence numbers start again (a device restarted) sends a number more than once: the
+    // reception decodes the last of them sent by its own window (or, received before any, the
+    // first).
+    let mut tx_windows: BTreeMap<(NodeId, u32), Vec<usize>> = BTreeMap::new();
     let mut senders: Vec<BTreeSet<NodeId>> = vec![BTreeSet::new(); n];
     let mut heard: Vec<BTreeSet<(NodeId, NodeId)>> = vec![BTreeSet::new(); n];
     for b in drill.beacons.iter().filter(|b| b.receiver.is_none()) {
         if let Some(k) = window_of(b.t_s()) {
-            tx_window.entry((b.sender, b.seq)).or_insert(k);
+            tx_windows.entry((b.sender, b.seq)).or_default().push(k);
             senders[k].insert(b.sender);
         }
     }
+    for sent in tx_windows.values_mut() {
+        sent.sort_unstable();
+    }
+    let decoded = |sender: NodeId, seq: u32, received: Option<usize>| -> Option<usize> {
+        let sent = tx_windows.get(&(sender, seq))?;
+        let before = received.map_or(0, |kr| sent.partition_point(|&k| k <= kr));
+        sent.get(before.saturating_sub(1)).copied()
+    };
     for b in &drill.beacons {
         if let Some(r) = b.receiver {
-            let k = tx_window.get(&(b.sender, b.seq)).copied().or_else(|| window_of(b.t_s()));
+            let own = window_of(b.t_s());
+            let k = decoded(b.sender, b.seq, own).or(own);
             if let Some(k) = k {
                 senders[k].insert(b.sender);
                 heard[k].insert((b.sender, r));
@@ -347,4 +374,66 @@ pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, Wi
         w.lrs = scans.into_iter().map(|(node, scans)| LrsLog { node, scans }).collect();
     }
     Ok(Windows { params: *params, windows, tracks, pdr_lines, stats })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::drill::{BeaconEvent, DrillConfig, NodeInfo, PositionFix};
+
+    #[test]
+    fn a_time_is_in_the_window_whose_bounds_hold_it() {
+        // The bounds as the windows' fixes are taken: k·Δt ≤ t < (k+1)·Δt. Times on and next to
+        // every bound, and on a millisecond grid, for steps that are not binary fractions.
+        for dt in [0.1, 0.2, 0.3, 0.7, 1.0 / 3.0, 1.0, 2.5, 10.0] {
+            let mut times: Vec<f64> = (0..20_000).map(|i| i as f64 * 0.001).collect();
+            for m in 0..2_000 {
+                let bound = m as f64 * dt;
+                times.extend([bound, bound.next_up(), bound.next_down(), (m as f64 / 10.0) * (10.0 * dt)]);
+            }
+            for t in times.into_iter().filter(|t| *t >= 0.0) {
+                let k = window_index(t, dt).unwrap();
+                assert!(k as f64 * dt <= t && t < (k + 1) as f64 * dt, "t = {t}, Δt = {dt}: window {k}");
+            }
+        }
+        assert_eq!(window_index(1.7, 0.1), Some(16));
+        assert_eq!(window_index(4.3, 0.1), Some(43));
+        assert_eq!(window_index(-0.001, 1.0), None);
+        assert_eq!(window_index(f64::NAN, 1.0), None);
+        assert_eq!(window_index(f64::INFINITY, 1.0), None);
+    }
+
+    /// Two nodes 20 m apart, standing still with a fix every second for 400 s.
+    fn two_nodes(beacons: Vec<BeaconEvent>) -> Drill {
+        let fixes = (0..=400)
+            .flat_map(|t| {
+                (0..2u16).map(move |node| PositionFix {
+                    t_s: t as f64,
+                    node,
+                    xy: Some([20.0 * node as f64, 0.0]),
+                    indoor: false,
+                })
+            })
+            .collect();
+        let nodes = ["n01", "n02"].map(|name| NodeInfo { name: name.into(), lrs: false }).into();
+        let mut drill = Drill { config: DrillConfig::default(), nodes, fixes, beacons, scans: Vec::new(), truth: None };
+        drill.sort();
+        drill
+    }
+
+    #[test]
+    fn a_reused_sequence_number_is_received_in_the_window_that_sent_it_last() {
+        // n01 sends seq 5 at 10 s and, restarted, again at 300 s; n02 hears the second only.
+        let tx = |t_ms, seq| BeaconEvent { t_ms, sender: 0, seq, receiver: None };
+        let rx = |t_ms, seq| BeaconEvent { t_ms, sender: 0, seq, receiver: Some(1) };
+        let drill = two_nodes(vec![tx(10_000, 5), tx(300_000, 5), rx(300_010, 5)]);
+        let params = WindowParams::for_drill(&drill);
+        let w = build_windows(&drill, &params).unwrap();
+        let dt = params.window_s;
+        let (k10, k300) = (window_index(10.0, dt).unwrap(), window_index(300.0, dt).unwrap());
+        let heard = |k: usize| w.windows[k].comms.iter().flat_map(|c| &c.links).map(|l| l.heard).collect::<Vec<_>>();
+        assert_eq!(heard(k10), [false], "the first seq 5 was not heard");
+        assert_eq!(heard(k300), [true], "the second seq 5 was heard");
+    }
 }
