@@ -1,37 +1,91 @@
 //! Files on their way into the viewer. Drops, the browser's file picker and typed paths all end
 //! as one [`Delivery`] of in-memory `(name, bytes)` files on a channel that the viewer polls
-//! each frame, because the browser reads files asynchronously. The names and bytes then go to
+//! each frame, because the browser reads files asynchronously. Each read takes a [`Ticket`] as
+//! it begins, and the viewer gets the deliveries in the order of their tickets, the order the
+//! files were dropped or picked, however long each took to read. The names and bytes then go to
 //! [`crate::formats::load_files`] or [`crate::formats::add_files`], the same readers the
 //! command line uses.
 
 use egui::{DroppedFileHandle, HoveredFile};
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 
-/// Files that arrived together (one drop, one pick), or why they could not be read; or, first,
-/// that a pick's files are being read.
+/// Files that arrived together (one drop, one pick), or why they could not be read.
 #[derive(Debug)]
 pub enum Delivery {
-    /// The files chosen in the file dialog are being read (what the progress bar says until
-    /// they arrive). A dismissed dialog sends nothing.
-    Reading(String),
     Files(Vec<(String, Vec<u8>)>),
     Failed(String),
 }
 
+/// What a read tells the viewer: that it began (with what the progress bar says until it
+/// ends), then its delivery.
+#[derive(Debug)]
+enum Message {
+    Began(String),
+    Done(Delivery),
+}
+
+/// Where reads begin: a handle for the code that reads files (a drop, the browser's file
+/// picker), cloned freely.
+#[derive(Clone, Debug)]
+pub struct Reads {
+    tx: Sender<(u64, Message)>,
+    next: Arc<AtomicU64>,
+}
+
+impl Reads {
+    /// Begins a read described by `what` ("2 files (95.0 MB)"): its delivery comes after those
+    /// of every read begun before it.
+    pub fn begin(&self, what: String) -> Ticket {
+        let n = self.next.fetch_add(1, Ordering::Relaxed);
+        let _ = self.tx.send((n, Message::Began(what)));
+        Ticket { n, tx: Some(self.tx.clone()) }
+    }
+}
+
+/// One read's place in the order of deliveries. A ticket dropped without a delivery (a read
+/// that stopped without an answer) delivers a failure, so no later read waits for it.
+#[derive(Debug)]
+pub struct Ticket {
+    n: u64,
+    tx: Option<Sender<(u64, Message)>>,
+}
+
+impl Ticket {
+    pub fn deliver(mut self, delivery: Delivery) {
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send((self.n, Message::Done(delivery)));
+        }
+    }
+}
+
+impl Drop for Ticket {
+    fn drop(&mut self) {
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send((self.n, Message::Done(Delivery::Failed("the files could not be read to the end".into()))));
+        }
+    }
+}
+
 #[derive(Debug)]
 pub struct Intake {
-    tx: Sender<Delivery>,
-    rx: Receiver<Delivery>,
-    /// Reads begun (drops, and picks once they said so) and not delivered yet.
-    outstanding: usize,
-    /// What the latest read is, for the progress bar.
-    reading: String,
+    reads: Reads,
+    rx: Receiver<(u64, Message)>,
+    /// The ticket whose delivery comes next.
+    next: u64,
+    /// Deliveries that came before those of earlier tickets, held until theirs.
+    held: BTreeMap<u64, Delivery>,
+    /// What each read begun and not delivered yet is, for the progress bar.
+    begun: BTreeMap<u64, String>,
 }
 
 impl Default for Intake {
     fn default() -> Self {
         let (tx, rx) = channel();
-        Intake { tx, rx, outstanding: 0, reading: String::new() }
+        let reads = Reads { tx, next: Arc::new(AtomicU64::new(0)) };
+        Intake { reads, rx, next: 0, held: BTreeMap::new(), begun: BTreeMap::new() }
     }
 }
 
@@ -53,34 +107,39 @@ pub fn files_text(n: usize, bytes: Option<u64>) -> String {
 }
 
 impl Intake {
-    pub fn sender(&self) -> Sender<Delivery> {
-        self.tx.clone()
+    pub fn reads(&self) -> Reads {
+        self.reads.clone()
     }
 
     /// Whether files are still being read.
     pub fn waiting(&self) -> bool {
-        self.outstanding > 0
+        self.next < self.reads.next.load(Ordering::Relaxed)
     }
 
-    /// What is being read: "2 dropped files", "1 file (95.0 MB)".
+    /// What is being read, the read whose delivery comes next: "2 dropped files", "1 file
+    /// (95.0 MB)".
     pub fn reading(&self) -> &str {
-        &self.reading
+        self.begun.values().next().map_or("files", String::as_str)
     }
 
-    /// Every set of files (or failure) delivered since the last frame, in the order they came.
+    /// Every set of files (or failure) whose turn came since the last frame, in the order
+    /// their reads began.
     pub fn poll(&mut self) -> Vec<Delivery> {
-        let mut got = Vec::new();
-        for d in self.rx.try_iter() {
-            match d {
-                Delivery::Reading(what) => {
-                    self.outstanding += 1;
-                    self.reading = what;
+        for (n, m) in self.rx.try_iter() {
+            match m {
+                Message::Began(what) => {
+                    self.begun.insert(n, what);
                 }
-                d => {
-                    self.outstanding = self.outstanding.saturating_sub(1);
-                    got.push(d);
+                Message::Done(d) => {
+                    self.held.insert(n, d);
                 }
             }
+        }
+        let mut got = Vec::new();
+        while let Some(d) = self.held.remove(&self.next) {
+            self.begun.remove(&self.next);
+            self.next += 1;
+            got.push(d);
         }
         got
     }
@@ -90,28 +149,25 @@ impl Intake {
         if files.is_empty() {
             return;
         }
-        self.outstanding += 1;
-        self.reading = format!("{} dropped", files_text(files.len(), None));
-        read_dropped(ctx, files, self.tx.clone());
+        let ticket = self.reads.begin(format!("{} dropped", files_text(files.len(), None)));
+        read_dropped(ctx, files, ticket);
     }
 
     /// Reads a file or a drill folder at a typed path (native only).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn read_path(&mut self, path: &str) {
         let path = std::path::Path::new(path.trim());
-        let delivery = match crate::cli::load::read_path_files(path, &crate::formats::Limits::default()) {
+        let ticket = self.reads.begin(path.display().to_string());
+        ticket.deliver(match crate::cli::load::read_path_files(path, &crate::formats::Limits::default()) {
             Ok(files) if files.is_empty() => Delivery::Failed(format!("{}: the folder is empty", path.display())),
             Ok(files) => Delivery::Files(files),
             Err(e) => Delivery::Failed(format!("{e:#}")),
-        };
-        self.outstanding += 1;
-        self.reading = path.display().to_string();
-        let _ = self.tx.send(delivery);
+        });
     }
 }
 
 #[cfg(not(target_arch = "wasm32"))]
-fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<Delivery>) {
+fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, ticket: Ticket) {
     // Files together past the limit are refused by their size before any is read, as in the
     // browser (a folder's files are counted, and refused, as the folder is read).
     let names: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
@@ -120,7 +176,7 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
         (n.as_str(), meta.map_or(0, |m| m.len()))
     });
     if let Some(refused) = refused_by_size(sizes) {
-        let _ = tx.send(refused);
+        ticket.deliver(refused);
         ctx.request_repaint();
         return;
     }
@@ -156,7 +212,7 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
         let sizes = out.iter().map(|(n, b)| (n.as_str(), b.len() as u64));
         failed = crate::formats::check_sizes(sizes, &crate::formats::Limits::default()).err().map(|e| e.to_string());
     }
-    let _ = tx.send(match failed {
+    ticket.deliver(match failed {
         Some(e) => Delivery::Failed(e),
         None => Delivery::Files(out),
     });
@@ -164,12 +220,12 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
 }
 
 #[cfg(target_arch = "wasm32")]
-fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<Delivery>) {
+fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, ticket: Ticket) {
     let ctx = ctx.clone();
     let names: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     let sizes = files.iter().zip(&names).map(|(f, n)| (n.as_str(), f.web_file().map_or(0, |w| w.size() as u64)));
     if let Some(refused) = refused_by_size(sizes) {
-        let _ = tx.send(refused);
+        ticket.deliver(refused);
         ctx.request_repaint();
         return;
     }
@@ -186,7 +242,7 @@ fn read_dropped(ctx: &egui::Context, files: Vec<DroppedFileHandle>, tx: Sender<D
                 Err(e) => failed = Some(format!("{name}: the browser could not read the file: {e}")),
             }
         }
-        let _ = tx.send(match failed {
+        ticket.deliver(match failed {
             Some(e) => Delivery::Failed(e),
             None => Delivery::Files(out),
         });
@@ -264,22 +320,42 @@ mod tests {
         HoveredFile { path: Some(name.into()), mime: String::new() }
     }
 
+    fn names(d: &Delivery) -> Vec<&str> {
+        match d {
+            Delivery::Files(f) => f.iter().map(|(n, _)| n.as_str()).collect(),
+            Delivery::Failed(e) => vec![e.as_str()],
+        }
+    }
+
     #[test]
-    fn a_pick_counts_as_reading_from_its_first_word() {
-        // The picker says it is reading before the bytes arrive: waiting, with its count and
-        // size, until the files come; a drop read at the same time keeps its own count.
+    fn reads_are_delivered_in_the_order_they_began() {
+        // A large bundle dropped first, then a small log picked while it is still being read:
+        // the log comes second, however soon its bytes are in.
         let mut intake = Intake::default();
-        let tx = intake.sender();
-        tx.send(Delivery::Reading(files_text(2, Some(95_000_000)))).unwrap();
+        let reads = intake.reads();
+        let bundle = reads.begin(files_text(1, Some(95_000_000)));
+        let log = reads.begin(files_text(1, Some(2_000)));
         assert!(intake.poll().is_empty());
         assert!(intake.waiting());
-        assert_eq!(intake.reading(), "2 files (95.0 MB)");
-        intake.outstanding += 1; // a drop begun meanwhile
-        tx.send(Delivery::Files(Vec::new())).unwrap();
-        assert_eq!(intake.poll().len(), 1);
+        assert_eq!(intake.reading(), "1 file (95.0 MB)");
+        log.deliver(Delivery::Files(vec![("n01.gpx".into(), Vec::new())]));
+        assert!(intake.poll().is_empty(), "the log waits for the bundle begun before it");
         assert!(intake.waiting());
-        tx.send(Delivery::Failed("x".into())).unwrap();
-        assert_eq!(intake.poll().len(), 1);
+        assert_eq!(intake.reading(), "1 file (95.0 MB)");
+        bundle.deliver(Delivery::Files(vec![("heavy.rmap".into(), Vec::new())]));
+        let got = intake.poll();
+        assert_eq!(got.iter().map(names).collect::<Vec<_>>(), [vec!["heavy.rmap"], vec!["n01.gpx"]]);
+        assert!(!intake.waiting());
+        // A read that stops without a delivery fails in its turn instead of holding up the next.
+        let lost = reads.begin("a".into());
+        let next = reads.begin("b".into());
+        next.deliver(Delivery::Failed("b: refused".into()));
+        drop(lost);
+        let got = intake.poll();
+        assert_eq!(
+            got.iter().map(names).collect::<Vec<_>>(),
+            [vec!["the files could not be read to the end"], vec!["b: refused"]]
+        );
         assert!(!intake.waiting());
     }
 

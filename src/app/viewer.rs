@@ -301,7 +301,6 @@ impl ViewerApp {
             match d {
                 Delivery::Files(files) => self.queue(files),
                 Delivery::Failed(e) => self.error = Some(e),
-                Delivery::Reading(_) => {}
             }
         }
         // The files being read come first; the next set waits for them.
@@ -604,7 +603,7 @@ impl ViewerApp {
     #[cfg(target_arch = "wasm32")]
     fn open_picker(&mut self, ctx: &egui::Context) {
         if self.picker.is_none() {
-            match super::web::FilePicker::new(ctx, self.intake.sender()) {
+            match super::web::FilePicker::new(ctx, self.intake.reads()) {
                 Ok(p) => self.picker = Some(p),
                 Err(e) => self.error = Some(format!("cannot open the file picker: {e}")),
             }

@@ -2,9 +2,8 @@
 //! a blank canvas, the "Open…" file picker a tablet needs (a hidden `<input type=file multiple>`
 //! read with `File.arrayBuffer()`), and downloads (a Blob behind a temporary `<a download>`).
 
-use super::intake::Delivery;
+use super::intake::{Delivery, Reads};
 use super::viewer::ViewerApp;
-use std::sync::mpsc::Sender;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
@@ -98,7 +97,7 @@ pub struct FilePicker {
 }
 
 impl FilePicker {
-    pub fn new(ctx: &egui::Context, tx: Sender<Delivery>) -> Result<FilePicker, String> {
+    pub fn new(ctx: &egui::Context, reads: Reads) -> Result<FilePicker, String> {
         let doc = document().ok_or("no document")?;
         let input = doc
             .create_element("input")
@@ -120,19 +119,17 @@ impl FilePicker {
             }
             let sizes: Vec<(String, u64)> = files.iter().map(|f| (f.name(), f.size() as u64)).collect();
             let total = sizes.iter().map(|(_, b)| b).sum();
-            let (tx, ctx) = (tx.clone(), ctx.clone());
+            let ctx = ctx.clone();
+            // The read takes its turn now, as the dialog closes: after the drops before it.
+            let ticket = reads.begin(super::intake::files_text(files.len(), Some(total)));
             if let Some(refused) = super::intake::refused_by_size(sizes.iter().map(|(n, b)| (n.as_str(), *b))) {
-                // Counted as a read that ends at once, so that a drop being read meanwhile
-                // stays counted.
-                let _ = tx.send(Delivery::Reading(super::intake::files_text(files.len(), Some(total))));
-                let _ = tx.send(refused);
+                ticket.deliver(refused);
                 ctx.request_repaint();
                 return;
             }
-            let _ = tx.send(Delivery::Reading(super::intake::files_text(files.len(), Some(total))));
             ctx.request_repaint();
             wasm_bindgen_futures::spawn_local(async move {
-                let _ = tx.send(read_files(files).await);
+                ticket.deliver(read_files(files).await);
                 ctx.request_repaint();
             });
         });
