@@ -141,6 +141,13 @@ pub fn fuse(
     let end_s = windows.windows.last().map_or(0.0, |w| w.t1_s);
     let n = match until_s {
         Some(t) if t.is_finite() && t >= 0.0 => {
+            if t < 0.5 * dt {
+                eprintln!(
+                    "warning: --until {} s is before the end of the first window ({} s): the map is the first window's",
+                    Num(t),
+                    Num(dt)
+                );
+            }
             if t > end_s + 0.5 * dt {
                 eprintln!(
                     "warning: --until {} s is after the drill's end ({} s): the map is the end's",
@@ -272,7 +279,8 @@ pub fn eval(
     let times: Vec<f64> = report.methods.first().map(|m| m.points.iter().map(|p| p.t_s).collect()).unwrap_or_default();
     out!("{:>10}", "t (s)");
     for m in &report.methods {
-        out!(" {:>18}", format!("{} CRR / path", m.method));
+        // As wide as a cell below: " 92.5 %  99 %" right-aligned in 21 characters.
+        out!(" {:>20}", format!("{} CRR / path", m.method));
     }
     outln!();
     for (i, t) in times.iter().enumerate() {
@@ -280,7 +288,7 @@ pub fn eval(
         for m in &report.methods {
             match m.points.get(i) {
                 Some(p) => out!(" {:>11.1} % {:>4.0} %", 100.0 * p.crr, 100.0 * p.path_recognition),
-                None => out!(" {:>18}", "-"),
+                None => out!(" {:>20}", "-"),
             }
         }
         outln!();

@@ -47,6 +47,10 @@ fn run_one(path: &Path, seed: u64, duration_s: Option<f64>, every_s: f64) -> Res
 
 /// Runs the whole report and writes it.
 pub fn report(spec: &ReportSpec) -> Result<()> {
+    // The step, as every evaluation will check it, before anything is simulated or created.
+    if !(spec.every_s.is_finite() && spec.every_s > 0.0) {
+        return Err(crate::eval::EvalError::BadStep(spec.every_s)).context("--every");
+    }
     // The folder first: a report that cannot be written is refused before the simulations.
     let charts = spec.out_dir.join("results");
     std::fs::create_dir_all(&charts).with_context(|| format!("--out: cannot create {}", charts.display()))?;
