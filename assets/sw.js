@@ -6,7 +6,11 @@
 // stale wasm next to a new page. The files keep their names from one release to the next
 // (Trunk.toml: filehash = false), so they are fetched past the browser's HTTP cache: a server
 // that sends no Cache-Control could otherwise hand the new cache the old release's wasm.
-const CACHE = "rescuemap-__CACHE_VERSION__";
+// Caches belong to the whole origin: each copy of the viewer on it (/stable/, /training/) keeps
+// its own, named after its scope, and clears only its own old ones (and those of releases that
+// named theirs "rescuemap-<version>").
+const PREFIX = "rescuemap " + new URL(self.registration.scope).pathname + " ";
+const CACHE = PREFIX + "__CACHE_VERSION__";
 const FILES = __PRECACHE_FILES__;
 
 self.addEventListener("install", (event) => {
@@ -20,7 +24,9 @@ self.addEventListener("install", (event) => {
 self.addEventListener("activate", (event) => {
   event.waitUntil(
     caches.keys()
-      .then((keys) => Promise.all(keys.filter((k) => k.startsWith("rescuemap-") && k !== CACHE).map((k) => caches.delete(k))))
+      .then((keys) => Promise.all(keys
+        .filter((k) => (k.startsWith(PREFIX) || k.startsWith("rescuemap-")) && k !== CACHE)
+        .map((k) => caches.delete(k))))
       .then(() => self.clients.claim())
   );
 });

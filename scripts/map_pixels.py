@@ -9,7 +9,12 @@ window; a blank canvas, the loading indicator or a crash message has none of the
 a map that never got fused is all one class. So the check asks for at least MIN_SHARE of the
 screenshot in map colours and at least MIN_CLASS_SHARE in each class.
 
+With --changed, it compares two screenshots of the same size instead, and fails unless at
+least MIN_CHANGED of their pixels differ: a drill opened in place of another redraws the map,
+the panels and the plots, while a pointer hovering a button changes well under 1 %.
+
 Usage: map_pixels.py SCREENSHOT.png
+       map_pixels.py --changed BEFORE.png AFTER.png
 """
 import struct
 import sys
@@ -20,6 +25,9 @@ import zlib
 MIN_SHARE = 0.05
 # Each class must be visible: 0.3 % of the window is about 3000 pixels, a few dozen cells.
 MIN_CLASS_SHARE = 0.003
+
+# Share of the pixels that must differ between two screenshots for --changed.
+MIN_CHANGED = 0.05
 
 OBSTACLE = (45, 45, 48)
 MOVABLE = (246, 246, 242)
@@ -70,7 +78,28 @@ def decode(path):
     return width, height, channels, rows
 
 
+def changed(before_path, after_path):
+    w0, h0, c0, before = decode(before_path)
+    w1, h1, c1, after = decode(after_path)
+    if (w0, h0) != (w1, h1):
+        raise SystemExit(f"{after_path}: {w1}x{h1}, but {before_path} is {w0}x{h0}")
+    differ = 0
+    for a, b in zip(before, after):
+        for x in range(w0):
+            if a[x * c0:x * c0 + 3] != b[x * c1:x * c1 + 3]:
+                differ += 1
+    share = differ / (w0 * h0)
+    print(f"{after_path}: {differ} of {w0 * h0} pixels ({100 * share:.1f} %) differ from {before_path}")
+    if share < MIN_CHANGED:
+        print(f"FAIL: the view did not change (need {100 * MIN_CHANGED:.0f} % of the pixels)")
+        sys.exit(1)
+    print("ok: the view changed")
+
+
 def main():
+    if len(sys.argv) == 4 and sys.argv[1] == "--changed":
+        changed(sys.argv[2], sys.argv[3])
+        return
     if len(sys.argv) != 2:
         raise SystemExit(__doc__)
     width, height, channels, rows = decode(sys.argv[1])

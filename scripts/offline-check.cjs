@@ -1,13 +1,18 @@
 // Checks the built site in headless Chromium: (1) a tap on "Open…" (top left of the 1280×800
-// layout) opens the browser's file chooser, and the files chosen there are loaded: the drawn
-// map changes from the sample drill to the example drill; (2) it keeps working offline after the first visit: with the service worker in
-// control, the network is turned off and the page reloaded, and the viewer must start again
-// (the loading indicator gone, no crash message). Usage:
-//   NODE_PATH=target/tools/node_modules node scripts/offline-check.cjs http://127.0.0.1:PORT/ OUT.png
+// layout) opens the browser's file chooser, and the files chosen there are loaded: the view
+// changes from the sample drill to the example drill (scripts/map_pixels.py --changed compares
+// the two screenshots' pixels); (2) it keeps working offline after the first visit: with the
+// service worker in control, its cache must hold every file the build listed in dist/sw.js;
+// then the web server is stopped (process SERVER_PID), the network turned off and the page
+// reloaded, and the viewer must start again (the loading indicator gone, no crash message).
+// Usage:
+//   NODE_PATH=target/tools/node_modules node scripts/offline-check.cjs http://127.0.0.1:PORT/ OUT.png SERVER_PID
 const { chromium } = require("playwright-core");
+const { execFileSync } = require("child_process");
 
 (async () => {
-const [url, shot] = process.argv.slice(2);
+const [url, shot, serverPid] = process.argv.slice(2);
+if (!serverPid) throw new Error("usage: offline-check.cjs URL OUT.png SERVER_PID");
 const browser = await chromium.launch({
   executablePath: "/usr/bin/chromium",
   args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
@@ -17,7 +22,9 @@ const context = await browser.newContext({ viewport: { width: 1280, height: 800 
 const page = await context.newPage();
 const started = async (label) => {
   // The page removes #loading once the wasm app runs; #crash shows only on a panic.
-  await page.waitForFunction(() => !document.getElementById("loading"), null, { timeout: 120000 });
+  // (A browser's own error page has neither, so the canvas must be there too.)
+  await page.waitForFunction(() => document.getElementById("rescuemap-canvas") && !document.getElementById("loading"),
+    null, { timeout: 120000 });
   const crashed = await page.evaluate(() => getComputedStyle(document.getElementById("crash")).display !== "none");
   if (crashed) throw new Error(`${label}: the viewer shows its crash message`);
 };
@@ -32,7 +39,9 @@ const path = require("path");
 const dir = path.join(__dirname, "..", "sample-logs", "example-drill");
 const files = fs.readdirSync(dir).filter((f) => fs.statSync(path.join(dir, f)).isFile()).map((f) => path.join(dir, f));
 await page.waitForTimeout(2000);
-const before = await page.screenshot();
+const before = shot.replace(/\.png$/, "-before.png");
+const after = shot.replace(/\.png$/, "-picked.png");
+await page.screenshot({ path: before });
 // egui acts on a press and release over a button it has seen the pointer reach, so move first.
 const chooserEvent = page.waitForEvent("filechooser", { timeout: 30000 });
 await page.mouse.move(111, 22);
@@ -42,22 +51,28 @@ await page.waitForTimeout(100);
 await page.mouse.up();
 const chooser = await chooserEvent;
 await chooser.setFiles(files);
+// Away from the button, so that its hover is not part of the comparison.
+await page.mouse.move(640, 500);
 await page.waitForTimeout(8000);
-const after = await page.screenshot();
-let differ = 0;
-for (let i = 0; i < Math.min(before.length, after.length); i++) if (before[i] !== after[i]) differ++;
-const share = differ / before.length;
-console.log(`picker: "Open…" opened the file chooser; ${files.length} files chosen; ${(100 * share).toFixed(1)} % of the screenshot bytes changed`);
-// PNG bytes of two different maps differ almost everywhere; the same map redrawn differs in
-// few bytes (a clock, a progress bar). A tenth is far from both.
-if (share < 0.1) throw new Error("the picked drill did not change the view");
-fs.writeFileSync(shot.replace(/\.png$/, "-picked.png"), after);
+await page.screenshot({ path: after });
+console.log(`picker: "Open…" opened the file chooser; ${files.length} files chosen`);
+// Throws (and so fails the check) unless the view changed.
+console.log(execFileSync("python3", [path.join(__dirname, "map_pixels.py"), "--changed", before, after]).toString().trim());
+// Every file the build listed for offline use must be in the cache.
+const sw = fs.readFileSync(path.join(__dirname, "..", "dist", "sw.js"), "utf8");
+const listed = JSON.parse(sw.match(/const FILES = (\[[^\]]*\]);/)[1]).map((f) => new URL(f, url).href);
 const cached = await page.evaluate(async () => {
-  const keys = await caches.keys();
-  const files = keys.length ? await (await caches.open(keys[0])).keys() : [];
-  return { keys, files: files.length };
+  const keys = (await caches.keys()).filter((k) => k.startsWith("rescuemap "));
+  const urls = keys.length === 1 ? (await (await caches.open(keys[0])).keys()).map((r) => r.url) : [];
+  return { keys, urls };
 });
-console.log(`online: service worker in control, cache ${cached.keys.join(", ")} with ${cached.files} files`);
+if (cached.keys.length !== 1) throw new Error(`expected one rescuemap cache, found: ${cached.keys.join(", ") || "none"}`);
+const missing = listed.filter((u) => !cached.urls.includes(u));
+if (missing.length) throw new Error(`the cache lacks ${missing.length} of the ${listed.length} listed files: ${missing.join(", ")}`);
+console.log(`online: service worker in control, cache ${cached.keys[0]} holds all ${listed.length} listed files`);
+// Offline for real: the server is gone too, so nothing can come from the network however
+// the browser routes the service worker's own requests.
+process.kill(Number(serverPid));
 await context.setOffline(true);
 await page.reload();
 await started("offline");

@@ -38,8 +38,9 @@ python3 -m http.server "$PORT" --bind 127.0.0.1 --directory dist >"$OUT/http.log
 SERVER=$!
 PROFILE="$(mktemp -d)"
 trap 'kill "$SERVER" 2>/dev/null || true; rm -rf "$PROFILE"' EXIT
-for _ in $(seq 50); do
+for i in $(seq 100); do
     python3 -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:$PORT/')" 2>/dev/null && break
+    [ "$i" -lt 100 ] || { echo "the local web server did not answer on port $PORT" >&2; exit 1; }
     sleep 0.1
 done
 URL="http://127.0.0.1:$PORT/"
@@ -48,7 +49,8 @@ say "serving dist/ at $URL"
 shoot() {
     local name="$1" size="$2"
     rm -rf "$PROFILE"/*
-    chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+    # Virtual time runs ahead of the clock; the timeout stops a browser that hangs regardless.
+    timeout 300 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
         --disable-background-networking --disable-component-update --disable-sync \
         --user-data-dir="$PROFILE" --window-size="$size" --hide-scrollbars \
         --virtual-time-budget="$BUDGET_MS" --screenshot="$OUT/$name.png" "$URL" 2>"$OUT/$name.chromium.log" || {

@@ -15,4 +15,4 @@ tmp="$(mktemp)"
 sed -e "s|__CACHE_VERSION__|${version}-${hash}|" -e "s|__PRECACHE_FILES__|${list}|" sw.js > "$tmp"
 mv "$tmp" sw.js
 chmod 644 sw.js
-echo "[stamp-sw] cache rescuemap-${version}-${hash}, ${#files[@]} files"
+echo "[stamp-sw] cache version ${version}-${hash}, ${#files[@]} files"

@@ -27,6 +27,10 @@ if [ ! -f ../shared/data/real/SOURCES.md ]; then
 fi
 cargo test --locked
 
+# The runner gives a whole test binary 20 s by default, which a busy 2-core machine can pass
+# while reading and fusing a drill in the browser.
+export WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-900}"
+
 step "engine tests in headless Chromium (wasm-bindgen-test)"
 cargo test --locked --release --target wasm32-unknown-unknown --no-default-features --test engine_core
 
