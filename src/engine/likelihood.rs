@@ -8,8 +8,9 @@
 //! A cell is labelled at most once per log (a label is set membership), which a per-cell stamp
 //! enforces without clearing anything between logs.
 //!
-//! Beams: a range at or beyond the scanner's reach (no return) or beyond R_L labels the whole
-//! R_L "movable"; a zero, negative or non-finite range is no measurement and labels nothing.
+//! Beams: a range of 0 or less or at or beyond the scanner's reach (no return), or beyond R_L,
+//! labels the whole R_L "movable"; a range that is not finite is no measurement and labels
+//! nothing.
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};

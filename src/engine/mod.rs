@@ -203,7 +203,7 @@ impl EngineConfig {
         }
         KernelBank::check(c.gps_sigma_m, c.pdr_sigma_m, c.cell_m)?;
         let grid = GridSpec::covering(drill.bounds(), c.cell_m)?;
-        let windows = (drill.duration_s().max(0.0) / c.window_s).floor() + 1.0;
+        let windows = window::window_count(drill.duration_s(), c.window_s);
         let checkpoint_every = checkpoint_spacing(windows, grid.len());
         let window = WindowParams::for_drill(drill);
         let indoor_filter = FilterParams { particles: 64, ..FilterParams::default() };

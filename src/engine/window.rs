@@ -242,13 +242,25 @@ pub fn window_index(t: f64, dt: f64) -> Option<usize> {
     if !(t.is_finite() && t >= 0.0) {
         return None;
     }
+    Some(window_floor(t, dt) as usize)
+}
+
+/// How many windows a drill of `duration_s` is cut into: up to the one that holds its end, by
+/// the bounds of [`window_index`]. A float, so that a count too large for the caps (or not a
+/// number) is seen before it becomes a `usize`.
+pub fn window_count(duration_s: f64, dt: f64) -> f64 {
+    window_floor(duration_s.max(0.0), dt) + 1.0
+}
+
+/// [`window_index`] as a float, for t ≥ 0.
+fn window_floor(t: f64, dt: f64) -> f64 {
     let mut k = (t / dt).floor();
     if k > 0.0 && k * dt > t {
         k -= 1.0;
     } else if (k + 1.0) * dt <= t {
         k += 1.0;
     }
-    Some(k as usize)
+    k
 }
 
 /// Cuts a drill into windows.
@@ -258,7 +270,7 @@ pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, Wi
         return Err(WindowError::BadWindow(dt));
     }
     let duration = drill.duration_s().max(0.0);
-    let n = (duration / dt).floor() + 1.0;
+    let n = window_count(duration, dt);
     if n.is_nan() || n > MAX_WINDOWS as f64 {
         return Err(WindowError::TooLong { duration_s: duration, window_s: dt, windows: n, max: MAX_WINDOWS });
     }
@@ -420,6 +432,25 @@ mod tests {
         let mut drill = Drill { config: DrillConfig::default(), nodes, fixes, beacons, scans: Vec::new(), truth: None };
         drill.sort();
         drill
+    }
+
+    #[test]
+    fn the_last_window_holds_the_drill_s_end() {
+        // 4.3 / 0.1 rounds to 42.99999999999999, but 4.3 is in window 43, [4.3, 4.4); 1.7 / 0.1
+        // rounds to 17, but 1.7 is in window 16 and no window 17 is needed.
+        for (end_s, windows) in [(4.3, 44), (1.7, 17), (2.0, 21)] {
+            let mut drill = two_nodes(Vec::new());
+            drill.fixes.retain(|f| f.t_s < end_s);
+            drill.fixes.push(PositionFix { t_s: end_s, node: 0, xy: Some([0.0, 0.0]), indoor: false });
+            drill.config.window_s = 0.1;
+            drill.sort();
+            let params = WindowParams::for_drill(&drill);
+            let w = build_windows(&drill, &params).unwrap();
+            assert_eq!(w.windows.len(), windows, "end {end_s} s");
+            let last = w.windows.last().unwrap();
+            assert!(last.t0_s <= end_s && end_s < last.t1_s, "end {end_s} s in [{}, {})", last.t0_s, last.t1_s);
+            assert!(last.positions[0].is_some(), "end {end_s} s: the fix at the end is in the last window");
+        }
     }
 
     #[test]
