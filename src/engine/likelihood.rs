@@ -8,6 +8,12 @@
 //! A cell is labelled at most once per log (a label is set membership), which a per-cell stamp
 //! enforces without clearing anything between logs.
 //!
+//! A scan's 1081 beams cross the cells near the scanner over and over (about 10 000 cells
+//! walked for a few hundred labelled at 1 m cells and R_L = 10 m), so the walks only mark the
+//! cells they cross, one store each with no test, and the scan's marks are collected once, in
+//! the box that holds its beams, when the scan is done: the same set of cells as labelling each
+//! crossing, in raster order instead of the walks' (the delta sorts and sums them anyway).
+//!
 //! Beams: a range of 0 or less or at or beyond the scanner's reach (no return), or beyond R_L,
 //! labels the whole R_L "movable"; a range that is not finite is no measurement and labels
 //! nothing.
@@ -116,6 +122,10 @@ pub struct Labeler {
     obstacle_amount: Vec<u32>,
     movable: Vec<(usize, Channel)>,
     obstacle: Vec<(usize, Channel)>,
+    /// The cells the scan being labelled has crossed so far (1), movable and obstacle; all 0
+    /// between scans.
+    scan_movable: Vec<u8>,
+    scan_obstacle: Vec<u8>,
     beams: BeamTable,
     dirs: Vec<[f64; 2]>,
 }
@@ -131,6 +141,8 @@ impl Labeler {
             obstacle_amount: vec![0; n],
             movable: Vec::new(),
             obstacle: Vec::new(),
+            scan_movable: vec![0; n],
+            scan_obstacle: vec![0; n],
             beams: BeamTable::default(),
             dirs: Vec::new(),
         }
@@ -202,16 +214,20 @@ impl Labeler {
         obstacle_to_range: bool,
         channels: (Channel, Channel),
     ) {
-        let (obstacle_ch, movable_ch) = channels;
         let mut dirs = std::mem::take(&mut self.dirs);
         self.beams.directions(scan, yaw_rad, &mut dirs);
         let grid = self.grid;
+        let width = grid.width;
         let r_l = lrs.max_range_m;
         // Every beam starts at the scanner: its cell coordinates, and the grid's reciprocal
         // that converts every beam's ends, once per scan.
         let inv = pow2_reciprocal(grid.cell_m);
         let origin = cell_coords_with(&grid, inv, xy);
         let origin_inside = well_inside(&grid, origin);
+        // The box of the beams' ends (in cell coordinates), which holds every cell they cross.
+        let (mut lo, mut hi) = (origin, origin);
+        // Slices, whose bounds stay in registers past the stores through them.
+        let (movable, obstacle) = (self.scan_movable.as_mut_slice(), self.scan_obstacle.as_mut_slice());
         for (range, d) in scan.ranges_m.iter().zip(&dirs) {
             let hit = match lrs.classify(range) {
                 Beam::Invalid => continue,
@@ -221,21 +237,22 @@ impl Labeler {
             let cut = hit.is_finite() && !obstacle_to_range;
             let end = if cut { hit } else { r_l };
             let b = cell_coords_with(&grid, inv, [xy[0] + d[0] * end, xy[1] + d[1] * end]);
+            lo = [lo[0].min(b[0]), lo[1].min(b[1])];
+            hi = [hi[0].max(b[0]), hi[1].max(b[1])];
             if origin_inside && well_inside(&grid, b) {
                 // Nearly every beam lies inside the grid: the cells of the walk below, taken as
                 // sets a column at a time. Movable: the cells before the surface (all of them to
                 // R_L when there is none). Obstacle: the cell that holds the surface, and by the
                 // paper's rule every cell after it to R_L.
-                let width = grid.width;
                 if !hit.is_finite() {
-                    for_each_crossed(width, origin, b, true, |cell| self.label_movable(cell, movable_ch));
+                    for_each_crossed(width, origin, b, true, |cell| movable[cell] = 1);
                 } else if cut {
-                    for_each_crossed(width, origin, b, false, |cell| self.label_movable(cell, movable_ch));
-                    self.label_obstacle_full(grid.index(b[0] as usize, b[1] as usize), obstacle_ch);
+                    for_each_crossed(width, origin, b, false, |cell| movable[cell] = 1);
+                    obstacle[grid.index(b[0] as usize, b[1] as usize)] = 1;
                 } else {
                     let h = cell_coords_with(&grid, inv, [xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
-                    for_each_crossed(width, origin, h, false, |cell| self.label_movable(cell, movable_ch));
-                    for_each_crossed(width, h, b, true, |cell| self.label_obstacle_full(cell, obstacle_ch));
+                    for_each_crossed(width, origin, h, false, |cell| movable[cell] = 1);
+                    for_each_crossed(width, h, b, true, |cell| obstacle[cell] = 1);
                 }
                 continue;
             }
@@ -248,15 +265,44 @@ impl Labeler {
             let free_below = if hit.is_finite() && hit >= end { walk.length_m() } else { hit.next_up() };
             for (cell, _enter, exit) in walk {
                 if exit < free_below {
-                    self.label_movable(cell, movable_ch);
+                    movable[cell] = 1;
                 } else {
-                    // A scan's obstacle labels are all a full UNIT, so a cell already labelled
-                    // in this log keeps what it has.
-                    self.label_obstacle_full(cell, obstacle_ch);
+                    obstacle[cell] = 1;
                 }
             }
         }
         self.dirs = dirs;
+        self.collect_scan(lo, hi, channels);
+    }
+
+    /// Labels the cells the scan's walks marked, and clears the marks. Every crossed cell lies
+    /// in the box [lo, hi] of the walks' ends, widened by a cell for the rounding of the walks'
+    /// rows (the cells are those of the walks, whose columns and rows run from one end's to the
+    /// other's); outside the grid there is nothing to collect. A scan's obstacle labels are all
+    /// a full UNIT, so a cell already labelled in this log keeps what it has.
+    fn collect_scan(&mut self, lo: [f64; 2], hi: [f64; 2], (obstacle_ch, movable_ch): (Channel, Channel)) {
+        let grid = self.grid;
+        let span = |lo: f64, hi: f64, cells: usize| {
+            let first = (lo.floor() - 1.0).max(0.0);
+            let last = (hi.floor() + 1.0).min(cells as f64 - 1.0);
+            // Also empty for a box wholly outside the grid (and for NaN ends, which cross no cell).
+            (first <= last).then_some(first as usize..=last as usize)
+        };
+        let (Some(columns), Some(rows)) = (span(lo[0], hi[0], grid.width), span(lo[1], hi[1], grid.height)) else {
+            return;
+        };
+        for row in rows {
+            for cell in grid.index(*columns.start(), row)..=grid.index(*columns.end(), row) {
+                if self.scan_movable[cell] != 0 {
+                    self.scan_movable[cell] = 0;
+                    self.label_movable(cell, movable_ch);
+                }
+                if self.scan_obstacle[cell] != 0 {
+                    self.scan_obstacle[cell] = 0;
+                    self.label_obstacle_full(cell, obstacle_ch);
+                }
+            }
+        }
     }
 
     /// Step (2): the walked segment is movable.
@@ -480,6 +526,60 @@ pub(crate) mod tests {
             at_range > 1000 && at_range_clipped > 200,
             "{at_range} surfaces at R_L, {at_range_clipped} of them clipped"
         );
+    }
+
+    #[test]
+    fn a_scan_labels_the_union_of_its_beams_and_leaves_no_mark_behind() {
+        // Scans of 181 beams, collected once at the scan's end, against each beam labelled as a
+        // scan of its own: the same cells. Scanners anywhere on the grid (beams that leave it),
+        // well inside it, and outside its west edge; surfaces, no returns (0, beyond the
+        // reach), no measurements (NaN), under both rules.
+        let grid = BEAM_GRID;
+        let mut rng = Rng::new(24);
+        for i in 0..600 {
+            let (xy, yaw) = match i % 3 {
+                0 => ([rng.range(-29.9, 29.9), rng.range(-19.9, 19.9)], rng.range(-3.2, 3.2)),
+                1 => (beam_origin(&mut rng), rng.range(-3.2, 3.2)),
+                _ => west_of_grid(&mut rng),
+            };
+            let (angle_min, step) = (rng.range(-2.4, -0.5), rng.range(0.001, 0.03));
+            let ranges: Vec<f32> = (0..181)
+                .map(|_| match rng.below(8) {
+                    0 => 0.0,
+                    1 => 40.0,
+                    2 => f32::NAN,
+                    _ => rng.range(0.05, 12.0) as f32,
+                })
+                .collect();
+            let to_range = i % 2 == 0;
+            let scan = Scan { angle_min_rad: angle_min, angle_step_rad: step, ..one_beam_scan(0.0, 0.0) };
+            let scan = Scan { ranges_m: Ranges::from(ranges.clone()), ..scan };
+            let mut whole = Labeler::new(grid);
+            whole.begin_log();
+            whole.label_scan(&scan, xy, yaw, &LRS, to_range, CHANNELS);
+            assert!(
+                whole.scan_movable.iter().chain(&whole.scan_obstacle).all(|&m| m == 0),
+                "marks left after the scan ({xy:?}, {yaw})"
+            );
+            let (mut movable, mut obstacle) = (Vec::new(), Vec::new());
+            let mut single = Labeler::new(grid);
+            for (j, &r) in ranges.iter().enumerate() {
+                // The beam's own angle, as the scan's table computes it.
+                let beam = Scan { angle_min_rad: angle_min + j as f64 * step, ..one_beam_scan(0.0, r) };
+                single.begin_log();
+                single.label_scan(&beam, xy, yaw, &LRS, to_range, CHANNELS);
+                movable.extend(single.movable.iter().map(|&(c, _)| c));
+                obstacle.extend(single.obstacle.iter().map(|&(c, _)| c));
+            }
+            let set = |labels: &mut Vec<usize>| {
+                labels.sort_unstable();
+                labels.dedup();
+                std::mem::take(labels)
+            };
+            let cells = |labels: &[(usize, Channel)]| set(&mut labels.iter().map(|&(c, _)| c).collect());
+            assert_eq!(cells(&whole.movable), set(&mut movable), "movable ({xy:?}, {yaw}, to R_L: {to_range})");
+            assert_eq!(cells(&whole.obstacle), set(&mut obstacle), "obstacle ({xy:?}, {yaw}, to R_L: {to_range})");
+        }
     }
 
     #[test]

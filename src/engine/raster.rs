@@ -257,17 +257,20 @@ pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mu
     let slope = (nb - na) / (mb - ma);
     // A column c is left at its side c + 1 going up, at c going down; n_out is the minor
     // coordinate there.
-    let first_side = if step > 0 { c0 + 1 } else { c0 };
+    // (Whole numbers, which an f64 counts exactly.)
+    let mut side = if step > 0 { c0 + 1 } else { c0 } as f64;
+    let side_step = step as f64;
     // The row a column is entered in is the row the one before was left in.
     let mut row_in = na as i64;
     // The column's part of the cell index, c·sm.
     let mut column = c0 * sm;
-    for k in 0..(c1 - c0).abs() {
-        let row_out = (na + ((first_side + k * step) as f64 - ma) * slope) as i64;
+    for _ in 0..(c1 - c0).abs() {
+        let row_out = (na + (side - ma) * slope) as i64;
         f((column + row_in * sn) as usize);
         f((column + row_out * sn) as usize);
         row_in = row_out;
         column += step * sm;
+        side += side_step;
     }
     // The last column: the row it is entered in, and the cell that holds b.
     let entered = (column + row_in * sn) as usize;
