@@ -33,17 +33,9 @@ if [ "$BUILD" = 1 ]; then
 fi
 [ -f dist/index.html ] || { echo "dist/index.html is missing: run without --no-build" >&2; exit 1; }
 
-PORT="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
-python3 -m http.server "$PORT" --bind 127.0.0.1 --directory dist >"$OUT/http.log" 2>&1 &
-SERVER=$!
+serve_dist "$OUT/http.log"
 PROFILE="$(mktemp -d)"
 trap 'kill "$SERVER" 2>/dev/null || true; rm -rf "$PROFILE"' EXIT
-for i in $(seq 100); do
-    python3 -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:$PORT/')" 2>/dev/null && break
-    [ "$i" -lt 100 ] || { echo "the local web server did not answer on port $PORT" >&2; exit 1; }
-    sleep 0.1
-done
-URL="http://127.0.0.1:$PORT/"
 say "serving dist/ at $URL"
 
 shoot() {

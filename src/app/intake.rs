@@ -55,6 +55,11 @@ pub struct Ticket {
 
 impl Ticket {
     pub fn deliver(mut self, delivery: Delivery) {
+        self.send(delivery);
+    }
+
+    /// Sends the ticket's one delivery (a second is not sent: the ticket is spent).
+    fn send(&mut self, delivery: Delivery) {
         if let Some(tx) = self.tx.take() {
             let _ = tx.send((self.n, Message::Done(delivery)));
         }
@@ -63,8 +68,9 @@ impl Ticket {
 
 impl Drop for Ticket {
     fn drop(&mut self) {
-        if let Some(tx) = self.tx.take() {
-            let _ = tx.send((self.n, Message::Done(Delivery::Failed("the files could not be read to the end".into()))));
+        // Dropped before it delivered: the read failed.
+        if self.tx.is_some() {
+            self.send(Delivery::Failed("the files could not be read to the end".into()));
         }
     }
 }
