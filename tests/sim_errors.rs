@@ -52,6 +52,7 @@ fn each_mistake_names_its_field() {
         ),
         ("radio.path_loss_exponent", Box::new(|v| v["radio"] = json!({"path_loss_exponent": 0}))),
         ("map.cell_m", Box::new(|v| v["map"] = json!({"cell_m": 0}))),
+        ("map.lrs_max_range_m", Box::new(|v| v["map"] = json!({"lrs_max_range_m": 31}))),
         ("buildings[1].outline", Box::new(|v| v["buildings"][1]["outline"] = json!([[0, 0], [1, 1]]))),
         ("buildings[0].corridors[0][1]", Box::new(|v| v["buildings"][0]["corridors"][0][1] = json!([125, 33.5]))),
         ("paths.vertices[1]", Box::new(|v| v["paths"]["vertices"][1]["xy"] = json!([500, 14]))),

@@ -313,6 +313,19 @@ pub(crate) fn validate_config(file: &str, c: &DrillConfig) -> Result<(), FormatE
             ));
         }
     }
+    // Past the reach every range is "no return", so an R_L beyond it would call ground movable
+    // that no beam could have seen.
+    if c.lrs_max_range_m > c.lrs_reach_m {
+        return Err(FormatError::file(
+            file,
+            ErrorKind::BadValue,
+            format!(
+                "\"max_range_m\" is {} m, beyond \"reach_m\" ({} m): R_L must lie within the scanner's reach",
+                Num(c.lrs_max_range_m),
+                Num(c.lrs_reach_m)
+            ),
+        ));
+    }
     if !(c.lrs_max_tilt_deg.is_finite() && (0.0..=90.0).contains(&c.lrs_max_tilt_deg)) {
         return Err(FormatError::file(
             file,
@@ -456,5 +469,17 @@ mod tests {
             .unwrap_err();
         assert_eq!(e.kind, ErrorKind::BadValue);
         assert!(e.to_string().starts_with("drill.json line 2: invalid type: string \"abc\""), "{e}");
+        // R_L beyond the scanner's reach; R_L at the reach is fine.
+        let lrs = |r_l: f64| {
+            format!(
+                "{{\"format\": \"rescuemap-drill/1\",\n \"nodes\": [],\n \"lrs\": {{\"max_range_m\": {r_l}, \"reach_m\": 30}}}}"
+            )
+        };
+        let e = read("drill.json", lrs(40.0).as_bytes()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "drill.json line 3: \"max_range_m\" is 40 m, beyond \"reach_m\" (30 m): R_L must lie within the scanner's reach"
+        );
+        assert_eq!(read("drill.json", lrs(30.0).as_bytes()).unwrap().config.lrs_max_range_m, 30.0);
     }
 }

@@ -380,6 +380,13 @@ impl Scenario {
         in_range(m.window_s, 1e-3, 3600.0, "map.window_s")?;
         in_range(m.radio_range_m, 1e-3, 100_000.0, "map.radio_range_m")?;
         in_range(m.lrs_max_range_m, 1e-3, 1000.0, "map.lrs_max_range_m")?;
+        if m.lrs_max_range_m > self.sensors.lrs.reach_m {
+            let why = format!(
+                "R_L {} m is beyond the scanner's reach, sensors.lrs.reach_m {} m",
+                m.lrs_max_range_m, self.sensors.lrs.reach_m
+            );
+            return Err(field("map.lrs_max_range_m", &why));
+        }
         in_range(m.lrs_max_tilt_deg, 0.0, 90.0, "map.lrs_max_tilt_deg")?;
         in_range(m.gps_sigma_m, 1e-3, 1000.0, "map.gps_sigma_m")?;
         in_range(m.pdr_sigma_m, 1e-3, 1000.0, "map.pdr_sigma_m")?;
