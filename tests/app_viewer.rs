@@ -330,10 +330,15 @@ fn file_sets_in_one_frame_are_all_read_and_old_messages_go() {
         .iter()
         .map(|n| (n.to_string(), std::fs::read(dir.join(n)).unwrap()))
         .collect();
+    let junk = vec![("junk.rmap".to_string(), b"not a bundle".to_vec())];
     h.state_mut().push(Command::OpenFiles(bad));
+    h.state_mut().push(Command::OpenFiles(junk));
     h.state_mut().push(Command::OpenFiles(good));
     settle(&mut h);
-    assert!(h.state().error().is_some_and(|e| e.contains("positions.csv")), "{:?}", h.state().error());
+    // Both bad sets are reported, the first one too.
+    let e = h.state().error().unwrap_or_default().to_string();
+    assert!(e.contains("positions.csv") && e.contains("junk.rmap"), "{e:?}");
+    assert_eq!(e.lines().count(), 2, "{e:?}");
     assert_eq!(h.state().session().unwrap().drill.nodes.len(), 3);
     // New files clear that message: it was about the files before.
     h.input_mut().dropped_files = example_drop();

@@ -252,8 +252,18 @@ impl ViewerApp {
                 self.loading = true;
                 self.replaced();
             }
-            Err(e) => self.error = Some(e),
+            Err(e) => self.file_failed(e),
         }
+    }
+
+    /// Reports files that could not be read or opened. The messages about the files of one
+    /// request (a drop, a pick, files arriving together) are all kept, one a line: a second
+    /// bad file does not hide the first. New files clear them ([`Self::clear_messages`]).
+    fn file_failed(&mut self, e: String) {
+        self.error = Some(match self.error.take() {
+            Some(before) => format!("{before}\n{e}"),
+            None => e,
+        });
     }
 
     fn replaced(&mut self) {
@@ -300,7 +310,7 @@ impl ViewerApp {
         for d in delivered {
             match d {
                 Delivery::Files(files) => self.queue(files),
-                Delivery::Failed(e) => self.error = Some(e),
+                Delivery::Failed(e) => self.file_failed(e),
             }
         }
         // The files being read come first; the next set waits for them.
@@ -343,7 +353,7 @@ impl ViewerApp {
         match result {
             // Reading names a drill without a name of its own after its files.
             Ok(l) => self.open_drill(l.drill.config.name.clone(), l.drill, l.warnings),
-            Err(e) => self.error = Some(e.to_string()),
+            Err(e) => self.file_failed(e.to_string()),
         }
     }
 
@@ -387,7 +397,7 @@ impl ViewerApp {
                         self.pinned = pinned;
                     }
                 }
-                Err(e) => self.error = Some(e.to_string()),
+                Err(e) => self.file_failed(e.to_string()),
             },
             _ => {
                 self.reading = Some((formats::Loading::new(files, &limits), names));
