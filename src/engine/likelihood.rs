@@ -283,9 +283,13 @@ impl Labeler {
     fn collect_scan(&mut self, lo: [f64; 2], hi: [f64; 2], (obstacle_ch, movable_ch): (Channel, Channel)) {
         let grid = self.grid;
         let span = |lo: f64, hi: f64, cells: usize| {
+            // Ends that are not finite cross no cell (the walk of such a segment is empty).
+            if !(lo.is_finite() && hi.is_finite()) {
+                return None;
+            }
             let first = (lo.floor() - 1.0).max(0.0);
             let last = (hi.floor() + 1.0).min(cells as f64 - 1.0);
-            // Also empty for a box wholly outside the grid (and for NaN ends, which cross no cell).
+            // Also empty for a box wholly outside the grid.
             (first <= last).then_some(first as usize..=last as usize)
         };
         let (Some(columns), Some(rows)) = (span(lo[0], hi[0], grid.width), span(lo[1], hi[1], grid.height)) else {
@@ -580,6 +584,15 @@ pub(crate) mod tests {
             assert_eq!(cells(&whole.movable), set(&mut movable), "movable ({xy:?}, {yaw}, to R_L: {to_range})");
             assert_eq!(cells(&whole.obstacle), set(&mut obstacle), "obstacle ({xy:?}, {yaw}, to R_L: {to_range})");
         }
+        // A scanner at no position labels nothing.
+        let mut labeler = Labeler::new(grid);
+        labeler.begin_log();
+        let scan = Scan { angle_min_rad: -2.0, angle_step_rad: 0.01, ..one_beam_scan(0.0, 0.0) };
+        let scan = Scan { ranges_m: Ranges::from(vec![3.0; 400]), ..scan };
+        for xy in [[f64::NAN, 0.0], [f64::NAN, f64::NAN], [f64::INFINITY, 1.0]] {
+            labeler.label_scan(&scan, xy, 0.3, &LRS, true, CHANNELS);
+        }
+        assert!(labeler.movable.is_empty() && labeler.obstacle.is_empty());
     }
 
     #[test]
