@@ -1,9 +1,10 @@
 //! A bundle is decoded straight into the drill's types, so it can hold what the folder readers
-//! never let through: a scan without beams or with thousands, a node hearing its own beacon,
-//! beacon times at the ends of `i64`, sequence numbers out of order, scans from a node without
-//! a scanner, truth rings of fewer than three points, hundreds of silent nodes. Property tests
-//! write such drills as bundles; every one that loads must be set up, ingested by every method
-//! and scored without a panic, or refused with a message.
+//! never let through: a scan without beams or with thousands, beacon times at the ends of
+//! `i64`, sequence numbers out of order, scans from a node without a scanner, truth rings of
+//! fewer than three points, hundreds of silent nodes (and a node hearing its own beacon, which
+//! the bundle reader refuses as beacons.csv does). Property tests write such drills as bundles;
+//! every one that loads must be set up, ingested by every method and scored without a panic, or
+//! refused with a message.
 //!
 //! A longer hunt: `PROPTEST_CASES=2000 cargo test --release --no-default-features --test bundle_fuzz`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]

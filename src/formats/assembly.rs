@@ -311,6 +311,10 @@ pub(crate) fn validate_drill(file: &str, d: &Drill) -> Result<(), FormatError> {
         if !node_ok(b.sender) || b.receiver.is_some_and(|r| !node_ok(r)) {
             return bad(format!("beacon event {i} names an unknown node"));
         }
+        // As beacons.csv refuses it: a link needs two nodes.
+        if b.receiver == Some(b.sender) {
+            return bad(format!("beacon event {i}: a node cannot receive its own beacon"));
+        }
     }
     for (i, s) in d.scans.iter().enumerate() {
         let finite = s.t_s.is_finite()
