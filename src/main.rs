@@ -159,7 +159,7 @@ mod native {
             // SIGPIPE ends would (128 + 13), without a message.
             Err(e) if rescuemap::cli::is_closed_pipe(&e) => std::process::ExitCode::from(141),
             Err(e) => {
-                eprintln!("error: {e:#}");
+                rescuemap::errln!("error: {e:#}");
                 std::process::ExitCode::FAILURE
             }
         }

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 pub fn load(path: &Path) -> Result<Drill> {
     let loaded = read_drill_path(path, &Limits::default())?;
     for w in &loaded.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     Ok(loaded.drill)
 }
@@ -34,7 +34,7 @@ pub fn simulate(scenario: &Path, out: &Path, seed: u64, duration_s: Option<f64>,
         bail!("{}: the simulated drill has {why} (shorten duration_s or lower the rates)", scenario.display());
     }
     write_folder(&drill, out)?;
-    eprintln!(
+    errln!(
         "{}: {} nodes, {} fixes, {} beacon events, {} scans, {:.0} s → {}",
         drill.config.name,
         drill.nodes.len(),
@@ -88,7 +88,7 @@ pub fn pack(drill_path: &Path, out: &Path) -> Result<()> {
     let drill = load(drill_path)?;
     let bytes = formats::bundle::write(&drill);
     std::fs::write(out, &bytes).with_context(|| format!("cannot write {}", out.display()))?;
-    eprintln!("{} → {} ({} bytes)", drill_path.display(), out.display(), bytes.len());
+    errln!("{} → {} ({} bytes)", drill_path.display(), out.display(), bytes.len());
     Ok(())
 }
 
@@ -142,14 +142,14 @@ pub fn fuse(
     let n = match until_s {
         Some(t) if t.is_finite() && t >= 0.0 => {
             if t < 0.5 * dt {
-                eprintln!(
+                errln!(
                     "warning: --until {} s is before the end of the first window ({} s): the map is the first window's",
                     Num(t),
                     Num(dt)
                 );
             }
             if t > end_s + 0.5 * dt {
-                eprintln!(
+                errln!(
                     "warning: --until {} s is after the drill's end ({} s): the map is the end's",
                     Num(t),
                     Num(end_s)
@@ -180,7 +180,7 @@ pub fn fuse(
         let path = with_ext(ext);
         std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))?;
     }
-    eprintln!(
+    errln!(
         "{} at {} s ({method}): {} × {} cells of {} m, {:.1} % obstacle → {}.{{pgm,yaml,png}}",
         drill.config.name,
         seconds(windows.windows[k].t1_s),

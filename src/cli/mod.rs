@@ -18,6 +18,17 @@ macro_rules! out {
     }};
 }
 
+/// `eprintln!` that never panics: the messages on standard error (progress, warnings) are
+/// for whoever watches, and a closed or full stderr (`2>&-`) must not stop the work. The
+/// result, on standard output or in the files written, is what the command is for.
+#[macro_export]
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
 /// Whether an error is standard output's reader having gone away (`| head`): nothing to report.
 pub fn is_closed_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))

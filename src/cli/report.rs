@@ -69,7 +69,7 @@ pub fn report(spec: &ReportSpec) -> Result<()> {
                         let Some(&(scenario, seed)) = jobs.get(i) else { return Ok(()) };
                         let t0 = std::time::Instant::now();
                         let report = run_one(&spec.scenarios[scenario], seed, spec.duration_s, spec.every_s)?;
-                        eprintln!(
+                        errln!(
                             "{} seed {seed}: {:.1} s",
                             spec.scenarios[scenario].display(),
                             t0.elapsed().as_secs_f64()
@@ -200,6 +200,6 @@ fn write(spec: &ReportSpec, runs: &[Run]) -> Result<()> {
     }
     let path = spec.out_dir.join("results.md");
     std::fs::write(&path, md).with_context(|| format!("cannot write {}", path.display()))?;
-    eprintln!("wrote {}", path.display());
+    errln!("wrote {}", path.display());
     Ok(())
 }
