@@ -3,6 +3,8 @@
 //! bad rows become a warning while many refuse the file.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod folders;
+
 use std::io::Write;
 
 use rescuemap::formats::{self, At, ErrorKind, FormatError, Limits, Loaded, bundle};
@@ -528,13 +530,7 @@ fn the_row_past_what_a_drill_holds_refuses_its_file_at_its_line() {
 fn a_bundle_is_held_to_what_the_tables_refuse() {
     // A bundle edited by hand (or written by another program) with a node hearing its own
     // beacon, which beacons.csv refuses at its line: refused as damaged, naming the event.
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sample-logs/example-drill");
-    let files = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .map(|p| f(&p.file_name().unwrap().to_string_lossy(), std::fs::read(&p).unwrap()))
-        .collect();
-    let mut drill = load(files).unwrap().drill;
+    let mut drill = load(folders::example()).unwrap().drill;
     let i = drill.beacons.iter().position(|b| b.receiver.is_some()).unwrap();
     drill.beacons[i].receiver = Some(drill.beacons[i].sender);
     let e = assert_error(load(vec![f("d.rmap", bundle::write(&drill))]), ErrorKind::Corrupt, "d.rmap");

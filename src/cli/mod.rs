@@ -19,8 +19,9 @@ macro_rules! out {
 }
 
 /// `eprintln!` that never panics: the messages on standard error (progress, warnings) are
-/// for whoever watches, and a closed or full stderr (`2>&-`) must not stop the work. The
-/// result, on standard output or in the files written, is what the command is for.
+/// for whoever watches, and a full stderr (`2>/dev/full`, where `eprintln!` panics) must not
+/// stop the work. The result, on standard output or in the files written, is what the command
+/// is for.
 #[macro_export]
 macro_rules! errln {
     ($($arg:tt)*) => {{
