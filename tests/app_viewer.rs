@@ -14,6 +14,7 @@ use egui_kittest::kittest::{NodeT, Queryable};
 use proptest::prelude::*;
 use rescuemap::app::ViewerApp;
 use rescuemap::app::command::Command;
+use rescuemap::app::intake::Delivery;
 use rescuemap::app::layers::LayerKind;
 use rescuemap::app::overlays::OverlaySettings;
 use rescuemap::app::plots::shown_weights;
@@ -300,6 +301,33 @@ fn cancel_goes_back_to_the_previous_drill() {
     assert!(!h.state().loading());
     assert_eq!(h.state().session().unwrap().drill, before);
     assert_eq!(h.state().status(), Some("Loading cancelled"));
+}
+
+#[test]
+fn a_read_that_never_ends_can_be_stopped_and_later_files_open() {
+    // The browser reads dropped and picked files asynchronously; one whose read never ends
+    // would hold every later file behind it. Stop gives up on it, the files picked after it
+    // open, and the drill on screen stays until they do.
+    let mut h = harness([1280.0, 800.0]);
+    load_example(&mut h);
+    let reads = h.state().reads();
+    let stuck = reads.begin("1 file (95.0 MB)".into());
+    let later = reads.begin("1 file".into());
+    let bundle = rescuemap::formats::bundle::write(&long_walk(30));
+    later.deliver(Delivery::Files(vec![("short.rmap".into(), bundle)]));
+    h.run_steps(3);
+    assert!(h.state().busy());
+    assert_eq!(h.state().session().unwrap().name, "Example: three responders, one minute");
+    assert!(h.query_by_label("Cancel").is_none());
+    h.get_by_label("Stop").click();
+    settle(&mut h);
+    assert_eq!(h.state().session().unwrap().name, "long walk");
+    assert_eq!(h.state().error(), Some("Stopped reading 1 file (95.0 MB): nothing of it was opened"));
+    // Its files, should they come after all, are not opened.
+    stuck.deliver(Delivery::Files(vec![("late.rmap".into(), Vec::new())]));
+    h.run_steps(3);
+    assert!(!h.state().busy());
+    assert_eq!(h.state().session().unwrap().name, "long walk");
 }
 
 #[test]

@@ -44,6 +44,8 @@ pub enum Command {
     OpenSample,
     /// Stop loading the new drill and go back to the previous one.
     CancelLoad,
+    /// Give up on the files being read (a browser read that does not end).
+    StopReading,
     DismissError,
     DismissWarnings,
     Save(SaveKind),

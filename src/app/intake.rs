@@ -128,19 +128,26 @@ impl Intake {
         self.begun.values().next().map_or("files", String::as_str)
     }
 
+    /// Gives up on the read whose delivery comes next, so that the reads begun after it no
+    /// longer wait for it (a browser read that never ends would hold every later drop and
+    /// pick behind it). Its turn delivers a failure that names it; whatever it delivers later
+    /// is dropped. False when no read is waiting, or when the next one has delivered.
+    pub fn stop_current(&mut self) -> bool {
+        self.drain();
+        // A read that delivered meanwhile is not stopped: its files come in its turn.
+        if !self.waiting() || self.held.contains_key(&self.next) {
+            return false;
+        }
+        let what = self.begun.get(&self.next).map_or("the files", String::as_str);
+        let stopped = Delivery::Failed(format!("Stopped reading {what}: nothing of it was opened"));
+        self.held.insert(self.next, stopped);
+        true
+    }
+
     /// Every set of files (or failure) whose turn came since the last frame, in the order
     /// their reads began.
     pub fn poll(&mut self) -> Vec<Delivery> {
-        for (n, m) in self.rx.try_iter() {
-            match m {
-                Message::Began(what) => {
-                    self.begun.insert(n, what);
-                }
-                Message::Done(d) => {
-                    self.held.insert(n, d);
-                }
-            }
-        }
+        self.drain();
         let mut got = Vec::new();
         while let Some(d) = self.held.remove(&self.next) {
             self.begun.remove(&self.next);
@@ -148,6 +155,24 @@ impl Intake {
             got.push(d);
         }
         got
+    }
+
+    /// Takes in what the reads said since the last call. A read given up on
+    /// ([`Intake::stop_current`]) has had its turn: its late delivery is dropped.
+    fn drain(&mut self) {
+        for (n, m) in self.rx.try_iter() {
+            match m {
+                Message::Began(what) => {
+                    self.begun.insert(n, what);
+                }
+                Message::Done(d) => {
+                    if n >= self.next {
+                        // A stopped read's failure already holds its place until its turn.
+                        self.held.entry(n).or_insert(d);
+                    }
+                }
+            }
+        }
     }
 
     /// Reads the files of one drop (natively now, in the browser asynchronously).
@@ -363,6 +388,42 @@ mod tests {
             [vec!["the files could not be read to the end"], vec!["b: refused"]]
         );
         assert!(!intake.waiting());
+    }
+
+    #[test]
+    fn a_read_given_up_on_lets_the_later_ones_through_and_its_late_files_are_dropped() {
+        let mut intake = Intake::default();
+        let reads = intake.reads();
+        assert!(!intake.stop_current(), "nothing is being read");
+        let stuck = reads.begin(files_text(1, Some(95_000_000)));
+        let picked = reads.begin(files_text(1, Some(2_000)));
+        picked.deliver(Delivery::Files(vec![("n01.gpx".into(), Vec::new())]));
+        assert!(intake.poll().is_empty(), "the pick waits for the stuck read");
+        assert!(intake.stop_current());
+        let got = intake.poll();
+        assert_eq!(
+            got.iter().map(names).collect::<Vec<_>>(),
+            [vec!["Stopped reading 1 file (95.0 MB): nothing of it was opened"], vec!["n01.gpx"]]
+        );
+        assert!(!intake.waiting());
+        // The stuck read ends after all: its files are not opened behind the user's back.
+        stuck.deliver(Delivery::Files(vec![("heavy.rmap".into(), Vec::new())]));
+        assert!(intake.poll().is_empty());
+        assert!(!intake.waiting());
+        // Stopped before its late delivery was taken in: dropped all the same.
+        let slow = reads.begin("2 dropped files".into());
+        assert!(intake.stop_current());
+        slow.deliver(Delivery::Files(vec![("late.rmap".into(), Vec::new())]));
+        let got = intake.poll();
+        assert_eq!(
+            got.iter().map(names).collect::<Vec<_>>(),
+            [vec!["Stopped reading 2 dropped files: nothing of it was opened"]]
+        );
+        // A read that delivered before the stop is not stopped.
+        let done = reads.begin("1 file".into());
+        done.deliver(Delivery::Files(vec![("a.gpx".into(), Vec::new())]));
+        assert!(!intake.stop_current());
+        assert_eq!(intake.poll().iter().map(names).collect::<Vec<_>>(), [vec!["a.gpx"]]);
     }
 
     #[test]

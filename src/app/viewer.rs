@@ -202,6 +202,12 @@ impl ViewerApp {
         self.steps_per_frame = Some(steps.max(1));
     }
 
+    /// Where reads of files begin, for code that reads them the way the browser does (a read
+    /// that delivers its files in a later frame, or never).
+    pub fn reads(&self) -> super::intake::Reads {
+        self.intake.reads()
+    }
+
     /// A new drill is being read or fused for the first time (what Cancel stops).
     pub fn loading(&self) -> bool {
         self.loading || self.reading_files()
@@ -604,6 +610,12 @@ impl ViewerApp {
                 None => self.error = Some("the embedded sample drill cannot be read".to_string()),
             },
             Command::CancelLoad => self.cancel_load(),
+            Command::StopReading => {
+                // Its failure comes in the next frame's poll, in its turn.
+                if self.intake.stop_current() {
+                    ctx.request_repaint();
+                }
+            }
             Command::DismissError => self.error = None,
             Command::DismissWarnings => self.warnings.clear(),
             Command::Save(kind) => self.status = Some(super::save::save(self, kind)),
