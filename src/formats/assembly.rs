@@ -252,9 +252,6 @@ fn finite2(p: [f64; 2]) -> bool {
     p[0].is_finite() && p[1].is_finite()
 }
 
-/// The invariants the engine relies on: node ids in range, finite times, positions and
-/// angles, a usable configuration. Readers of text formats guarantee these row by row; this
-/// catches a damaged or hand-edited bundle before it reaches the engine.
 /// A stretch of the drill without a single measurement that lasts this long, and more than
 /// half the drill, is worth a warning.
 const LONG_GAP_S: f64 = 3600.0;
@@ -277,16 +274,21 @@ pub(crate) fn long_gap_warning(d: &Drill) -> Option<String> {
         return None;
     }
     let long = if gap >= 86_400.0 { format!("{:.1} days", gap / 86_400.0) } else { format!("{:.1} h", gap / 3600.0) };
-    let windows = (gap / d.config.window_s).floor();
+    // Window k holds [k·w, (k + 1)·w): those after a's and before b's hold nothing.
+    let w = d.config.window_s;
+    let windows = ((b / w).floor() - (a / w).floor() - 1.0).max(0.0);
     let name = if d.config.name.is_empty() { "drill" } else { d.config.name.as_str() };
     Some(format!(
-        "{name}: nothing was logged from t = {} s to t = {} s ({long}, most of the drill), yet each of its {} windows is fused and kept: is the clock or the date of one log wrong?",
+        "{name}: nothing was logged from t = {} s to t = {} s ({long}, most of the drill), yet each of the {} windows between is fused and kept: is the clock or the date of one log wrong?",
         Num(a),
         Num(b),
         Num(windows)
     ))
 }
 
+/// The invariants the engine relies on: node ids in range, finite times, positions and
+/// angles, a usable configuration. Readers of text formats guarantee these row by row; this
+/// catches a damaged or hand-edited bundle before it reaches the engine.
 pub(crate) fn validate_drill(file: &str, d: &Drill) -> Result<(), FormatError> {
     let bad = |what: String| Err(FormatError::file(file, ErrorKind::Corrupt, what));
     super::manifest::validate_config(file, &d.config)?;
