@@ -57,5 +57,6 @@ if [ ! -x "$TOOLS/node_modules/.bin/wasm-opt" ] || [ ! -d "$TOOLS/node_modules/p
 fi
 
 say "fetching crates"
-cargo fetch --locked 2>/dev/null || cargo fetch
+# As the tests build: from Cargo.lock, which a failed fetch must not rewrite.
+cargo fetch --locked
 say "ready"
