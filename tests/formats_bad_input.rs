@@ -162,12 +162,16 @@ fn text_where_a_number_belongs() {
 #[test]
 fn a_stray_time_far_from_the_rest_is_warned_about() {
     // 20 fixes at t = 0..19 s and one at t = 1 999 999 s (a clock 23 days off): the drill is
-    // read, with a warning that names the gap and the 1 999 980 empty windows it costs.
+    // read, with a warning that names the gap and the 1 999 979 empty windows between (20 to
+    // 1 999 998).
     let mut rows = positions_rows();
     rows.push("1999999,n01,1.5,2,0".to_string());
     let l = with_manifest("positions.csv", &format!("t,node,x,y,indoor\n{}\n", rows.join("\n"))).unwrap();
     let w = l.warnings.iter().find(|w| w.contains("nothing was logged")).expect("a warning about the gap");
-    assert!(w.contains("from t = 19 s to t = 1999999 s (23.1 days") && w.contains("1999980 windows"), "{w}");
+    assert!(
+        w.contains("from t = 19 s to t = 1999999 s (23.1 days") && w.contains("the 1999979 windows between"),
+        "{w}"
+    );
     assert!(w.starts_with("drill: "), "{w}");
     // An hour's pause in a drill of three hours is not most of it: no warning.
     let mut rows = positions_rows();
@@ -197,6 +201,21 @@ fn truncated_files_are_named_as_truncated() {
     let l = load(vec![f("walk.log", format!("{log}FLASER 3 1.0 2.0 3.0 6"))]).unwrap();
     assert_eq!(l.drill.scans.len(), 6);
     assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 7: FLASER")), "{:?}", l.warnings);
+    // Cut inside the last field, a line still reads: a scan that lost its last ranges (or a
+    // range its last digits), a reception that lost its receiver. A last line without its line
+    // end is skipped all the same.
+    let scans = "t,node,yaw_deg,pitch_deg,roll_deg,angle_min_deg,angle_step_deg,ranges\n\
+                 0,n01,90,0,0,-90,90,1 2 3\n1,n01,90,0,0,-90,90,4 5 6";
+    let l = with_manifest("scans.csv", &scans[..scans.len() - 2]).unwrap();
+    assert_eq!(l.drill.scans.len(), 1);
+    assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 3: no line end")), "{:?}", l.warnings);
+    let beacons = "t,sender,seq,receiver\n5,n01,0,\n5.001,n01,0,n02\n6,n01,1,\n6.001,n01,1,n0";
+    let l = with_manifest("beacons.csv", &beacons[..beacons.len() - 3]).unwrap();
+    assert_eq!(l.drill.beacons.len(), 3, "the cut reception is not read as a transmission");
+    assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 5")), "{:?}", l.warnings);
+    // And the last line of a CARMEN log cut in its timestamps.
+    let l = load(vec![f("walk.log", format!("{log}FLASER 3 1.0 2.0 3.0 6 0 0 6 0 0 6.5 host 6."))]).unwrap();
+    assert_eq!(l.drill.scans.len(), 6);
     // A zip missing its end: refused.
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     w.start_file("d/drill.json", zip::write::SimpleFileOptions::default()).unwrap();
@@ -223,6 +242,23 @@ fn truncated_files_are_named_as_truncated() {
         l.warnings
     );
     assert!(!l.drill.fixes.is_empty() && l.drill.fixes.len() < 50);
+}
+
+#[test]
+fn an_odometry_log_counts_every_odom_line() {
+    // 20 ODOM lines, 3 of them back in time: the refusal counts them among all 20.
+    let log: String = (0..20)
+        .map(|i| {
+            let t = if [7, 8, 9].contains(&i) { 0.5 } else { i as f64 + 1.5 };
+            format!("ODOM {i} 0 0 0 0 0 {t} host {t}\n")
+        })
+        .collect();
+    let e =
+        assert_error(load(vec![f("walk.log", &log)]), ErrorKind::TimeBackwards, "walk.log line 8: time goes backwards");
+    assert!(e.to_string().contains("(3 of 20 ODOM lines are bad"), "{e}");
+    // A line cut before its count says so once ("the number", not "the the number").
+    let e = assert_error(load(vec![f("scan.log", "FLASER\n")]), ErrorKind::Truncated, "scan.log line 1: FLASER:");
+    assert!(e.to_string().contains("the line ends before the number of readings"), "{e}");
 }
 
 #[test]

@@ -14,7 +14,7 @@
 
 use super::assembly::Assembly;
 use super::capacity;
-use super::error::{ErrorKind, FormatError, RowCheck};
+use super::error::{ErrorKind, FormatError, NO_LINE_END, RowCheck};
 use super::text;
 use super::unpack::InFile;
 use crate::drill::{NodeId, PositionFix, Scan};
@@ -100,7 +100,7 @@ fn ranges(tokens: &[&str], from: usize, n: usize) -> Result<Vec<f32>, (ErrorKind
 
 fn flaser(tokens: &[&str]) -> Result<RawScan, (ErrorKind, String)> {
     // After the ranges: x y theta odom_x odom_y odom_theta ipc_timestamp.
-    let n = count(tokens, 1, "the number of readings", 7)?;
+    let n = count(tokens, 1, "number of readings", 7)?;
     if n == 0 {
         return Err((ErrorKind::BadValue, "a scan with no readings".to_string()));
     }
@@ -126,12 +126,12 @@ fn robotlaser1(tokens: &[&str]) -> Result<RawScan, (ErrorKind, String)> {
     let fov = num(tokens, 3, "field of view")?;
     let resolution = num(tokens, 4, "angular resolution")?;
     // After the ranges at least the remission count, 11 pose and motion values and the ipc time.
-    let n = count(tokens, 8, "the number of readings", 13)?;
+    let n = count(tokens, 8, "number of readings", 13)?;
     if n == 0 {
         return Err((ErrorKind::BadValue, "a scan with no readings".to_string()));
     }
     let rem_at = 9 + n;
-    let n_rem = count(tokens, rem_at, "the number of remissions", 12)?;
+    let n_rem = count(tokens, rem_at, "number of remissions", 12)?;
     let p = rem_at + 1 + n_rem;
     let pose = Pose {
         x: num(tokens, p, "laser x")?,
@@ -169,7 +169,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
     let mut check = RowCheck::new(name, "scans");
     let mut scans: Vec<(u64, RawScan)> = Vec::new();
     let mut odoms: Vec<(u64, Pose)> = Vec::new();
-    let mut bad_odom: Vec<FormatError> = Vec::new();
+    let mut bad_odom: Vec<(FormatError, bool)> = Vec::new();
     let mut ignored: std::collections::BTreeMap<String, usize> = Default::default();
     let mut t0: Option<f64> = None;
     // Every scan and every pose becomes a position fix.
@@ -195,6 +195,9 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                 check.row();
                 let parsed = if too_long {
                     Err((ErrorKind::BadValue, format!("more than {MAX_TOKENS} values")))
+                } else if !l.terminated {
+                    // Cut in its timestamps or host name, a laser line still reads.
+                    Err((ErrorKind::Truncated, NO_LINE_END.into()))
                 } else if kind == "FLASER" {
                     flaser(&tokens)
                 } else {
@@ -216,14 +219,23 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                     Err(e) => check.skip_line(err(e), l.terminated),
                 }
             }
-            "ODOM" if !too_long => match odom(&tokens) {
-                Ok(p) => {
-                    capacity::check(name, l.number, fixes_held + odoms.len(), capacity::MAX_FIXES, "position fixes")?;
-                    t0.get_or_insert(p.t_raw);
-                    odoms.push((l.number, p));
+            "ODOM" if !too_long => {
+                let parsed = if l.terminated { odom(&tokens) } else { Err((ErrorKind::Truncated, NO_LINE_END.into())) };
+                match parsed {
+                    Ok(p) => {
+                        capacity::check(
+                            name,
+                            l.number,
+                            fixes_held + odoms.len(),
+                            capacity::MAX_FIXES,
+                            "position fixes",
+                        )?;
+                        t0.get_or_insert(p.t_raw);
+                        odoms.push((l.number, p));
+                    }
+                    Err(e) => bad_odom.push((err(e), l.terminated)),
                 }
-                Err(e) => bad_odom.push(err(e)),
-            },
+            }
             _ => {
                 let key = if too_long {
                     format!("over-long {}", text::excerpt(kind))
@@ -241,9 +253,13 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
     if check.rows() == 0 {
         // A log of odometry only: the node still walks, it just sees nothing.
         let mut odo_check = RowCheck::new(name, "ODOM lines");
-        for e in bad_odom {
+        for (e, terminated) in bad_odom {
             odo_check.row();
-            odo_check.skip(e);
+            odo_check.skip_line(e, terminated);
+        }
+        // Every ODOM line read counts, those out of order among them too.
+        for _ in &odoms {
+            odo_check.row();
         }
         let kept = keep_in_order(name, odoms, |p| p.t_raw, t0, &mut odo_check);
         odo_check.finish(&mut asm.warnings)?;

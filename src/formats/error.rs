@@ -12,6 +12,10 @@ use std::fmt;
 /// Above this fraction of bad rows a file is refused rather than read with gaps.
 pub const MAX_BAD_FRACTION: f64 = 0.10;
 
+/// Why a last line without a line end is not taken, even when it reads: cut inside its last
+/// field, a line still parses (a range that lost digits, a reception without its receiver).
+pub const NO_LINE_END: &str = "no line end, so it may be cut short (is the file truncated?)";
+
 /// How many skipped rows a warning spells out; the rest are only counted.
 const FIRST_PLACES: usize = 3;
 

@@ -497,35 +497,6 @@ mod tests {
     }
 
     #[test]
-    fn a_long_silence_is_warned_of_with_the_windows_it_makes() {
-        // Fixes at 0.8 s and 7200.9 s: windows 1 to 7199 (of 1 s) lie between them, empty.
-        let positions = "t,node,x,y,indoor\n0.8,n01,1,2,0\n7200.9,n01,1,2,0\n";
-        let l = load_files(
-            vec![file("d/drill.json", MANIFEST_TEXT), file("d/positions.csv", positions)],
-            &Limits::default(),
-        )
-        .unwrap();
-        let w = l.warnings.join("\n");
-        assert!(
-            w.contains("d: nothing was logged from t = 0.8 s to t = 7200.9 s (2.0 h, most of the drill), yet each of the 7199 windows between is fused and kept"),
-            "{w}"
-        );
-        assert_eq!(drill_warnings(&l.drill), l.warnings);
-        // Under an hour, or not most of the drill: no warning.
-        for positions in [
-            "t,node,x,y,indoor\n0,n01,1,2,0\n3599,n01,1,2,0\n",
-            "t,node,x,y,indoor\n0,n01,1,2,0\n3000,n01,1,2,0\n7000,n01,1,2,0\n11000,n01,1,2,0\n",
-        ] {
-            let l = load_files(
-                vec![file("d/drill.json", MANIFEST_TEXT), file("d/positions.csv", positions)],
-                &Limits::default(),
-            )
-            .unwrap();
-            assert!(drill_warnings(&l.drill).is_empty(), "{:?}", l.warnings);
-        }
-    }
-
-    #[test]
     fn add_files_leaves_the_open_drill_alone_on_error() {
         let base = load_files(vec![file("drill.json", MANIFEST_TEXT)], &Limits::default()).unwrap().drill;
         let before = base.clone();

@@ -8,7 +8,7 @@
 
 use super::assembly::{Assembly, GeoFix, GeoTime};
 use super::capacity;
-use super::error::{ErrorKind, FormatError, RowCheck};
+use super::error::{ErrorKind, FormatError, NO_LINE_END, RowCheck};
 use super::text;
 use super::unpack::InFile;
 use crate::drill::{BeaconEvent, NodeId, PositionFix, Scan};
@@ -93,6 +93,9 @@ fn each_row(
                 (ErrorKind::BadValue, "wrong number of columns")
             };
             Err(FormatError::line(name, l.number, kind, format!("{why}: expected {columns} columns, found {found}")))
+        } else if !l.terminated {
+            // A last line without its line end is not taken, whether or not it reads.
+            Err(FormatError::line(name, l.number, ErrorKind::Truncated, NO_LINE_END))
         } else {
             row(layout, l.number, &text::fields(t))
         };
