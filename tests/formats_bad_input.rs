@@ -415,6 +415,20 @@ fn unrecognised_irrelevant_and_conflicting_files() {
         ErrorKind::Conflict,
         "b/drill.json: a/drill.json and b/drill.json are both the manifest",
     );
+    // A file given twice, once compressed: refused rather than read twice (the truth's
+    // obstacles were doubled).
+    let truth = r#"{"type":"FeatureCollection","features":[]}"#;
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(truth.as_bytes()).unwrap();
+    assert_error(
+        load(vec![
+            f("d/drill.json", MANIFEST),
+            f("d/truth.geojson", truth),
+            f("d/truth.geojson.gz", gz.finish().unwrap()),
+        ]),
+        ErrorKind::Conflict,
+        "d/truth.geojson.gz: d/truth.geojson and d/truth.geojson.gz are the same file, one of them compressed",
+    );
     let open = load(vec![f("drill.json", MANIFEST)]).unwrap().drill;
     assert_error(
         formats::add_files(&open, vec![f("drill.json", MANIFEST)], &Limits::default()),
