@@ -18,6 +18,7 @@ use super::capacity;
 use super::error::{ErrorKind, FormatError, RowCheck};
 use super::unpack::InFile;
 use super::{rfc3339, text, wgs84};
+use crate::num::Num;
 
 const DAY_S: f64 = 86_400.0;
 
@@ -86,7 +87,12 @@ fn says_no_fix(sentence: &str) -> bool {
     // Only the first fields are asked about (a damaged line may hold millions).
     let fields: Vec<&str> = body.split(',').take(8).collect();
     match (sentence.get(3..6), fields.len()) {
-        (Some("GGA"), n) if n > 6 => matches!(fields[6].trim(), "" | "0"),
+        // Quality 0 or empty is no fix; 6 and above (dead reckoning, typed in, simulated, and
+        // codes the parser does not know) is not a measured one.
+        (Some("GGA"), n) if n > 6 => {
+            let quality = fields[6].trim();
+            quality.is_empty() || quality == "0" || quality.parse::<u32>().is_ok_and(|q| q >= 6)
+        }
         (Some("RMC"), n) if n > 2 => matches!(fields[2].trim(), "" | "V"),
         _ => false,
     }
@@ -185,10 +191,19 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
     let mut last: Option<(f64, u64)> = None;
     for (s, day) in sentences.iter().zip(days) {
         let unix_s = day as f64 * DAY_S + s.time_of_day_s;
-        let Some((lat, lon)) = s.fix.filter(|&(lat, lon)| wgs84::is_valid(lat, lon)) else {
+        let Some((lat, lon)) = s.fix else {
             without_fix += 1;
             continue;
         };
+        if !wgs84::is_valid(lat, lon) {
+            check.skip(FormatError::line(
+                name,
+                s.line,
+                ErrorKind::BadValue,
+                format!("latitude {} and longitude {} are not a position on Earth", Num(lat), Num(lon)),
+            ));
+            continue;
+        }
         match last {
             // GGA and RMC of the same epoch: one fix.
             Some((prev, _)) if unix_s == prev => continue,
@@ -340,6 +355,31 @@ mod tests {
         let l = load(&text).unwrap();
         assert_eq!(l.drill.fixes.len(), 11);
         assert!(l.warnings.iter().any(|w| w.contains("line 12: checksum mismatch")), "{:?}", l.warnings);
+    }
+
+    #[test]
+    fn gga_qualities_above_5_are_no_fix_and_positions_off_the_earth_are_bad_lines() {
+        // GGA of quality 9, which the parser does not know, among 11 RMC fixes: skipped as no
+        // fix, as 6 to 8 are, not refused as unreadable.
+        let mut text: String = (0..11).map(rmc).collect();
+        text += &nmea("GPGGA,120011.00,4807.038,N,01131.011,E,9,08,0.9,545.4,M,46.9,M,,");
+        let l = load(&text).unwrap();
+        assert_eq!(l.drill.fixes.len(), 11);
+        assert!(
+            l.warnings.iter().any(|w| w.contains("skipped 1 sentences that report no GPS fix")),
+            "{:?}",
+            l.warnings
+        );
+        // A latitude of 99° 99.9999' is a bad line, named, not a sentence without a fix.
+        let mut text: String = (0..11).map(rmc).collect();
+        text += &nmea("GPRMC,120011.00,A,9999.9999,N,01131.011,E,0.0,0.0,150324,,,A");
+        let l = load(&text).unwrap();
+        assert_eq!(l.drill.fixes.len(), 11);
+        assert!(
+            l.warnings.iter().any(|w| w.contains("line 12: latitude 100.") && w.contains("not a position on Earth")),
+            "{:?}",
+            l.warnings
+        );
     }
 
     #[test]
