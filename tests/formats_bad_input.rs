@@ -109,6 +109,10 @@ fn extreme_values_are_quoted_short() {
     let manifest = MANIFEST.replace("\"start\"", "\"radio_range_m\": -1e308, \"start\"");
     let e = assert_error(load(vec![f("drill.json", manifest)]), ErrorKind::BadValue, "drill.json");
     assert!(e.message.ends_with("\"radio_range_m\" is -1e308: expected a number above 0"), "{e}");
+    // Bounds of finite numbers whose width is not one: refused by the manifest, by name.
+    let manifest = MANIFEST.replace("\"start\"", "\"bounds\": [-1e308, 0, 1e308, 10], \"start\"");
+    let e = assert_error(load(vec![f("drill.json", manifest)]), ErrorKind::BadValue, "drill.json");
+    assert!(e.message.ends_with("\"bounds\" [-1e308, 0, 1e308, 10] span more metres than a number holds"), "{e}");
 }
 
 #[test]

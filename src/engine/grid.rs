@@ -23,16 +23,24 @@ pub struct GridSpec {
 pub enum GridError {
     #[error("cell size must be a positive number of metres, got {}", Num(*.0))]
     BadCell(f64),
-    #[error("the site bounds are not finite or empty: {0:?}")]
+    #[error(
+        "the site bounds [{}, {}, {}, {}] (min_x, min_y, max_x, max_y) are not finite or empty",
+        Num(.0.min_x),
+        Num(.0.min_y),
+        Num(.0.max_x),
+        Num(.0.max_y)
+    )]
     BadBounds(Bounds),
     #[error(
-        "a {:.0} m × {:.0} m site at {} m cells needs {cells} cells, more than the {max} this build \
+        "a {} m × {} m site at {} m cells needs {} × {} cells, more than the {max} this build \
          holds: use larger cells or smaller bounds",
         Num(*.width_m),
         Num(*.height_m),
-        Num(*.cell_m)
+        Num(*.cell_m),
+        Num(*.columns),
+        Num(*.rows)
     )]
-    TooLarge { width_m: f64, height_m: f64, cell_m: f64, cells: usize, max: usize },
+    TooLarge { width_m: f64, height_m: f64, cell_m: f64, columns: f64, rows: f64, max: usize },
 }
 
 /// Cells enough to cover `n` cell lengths: bounds a whole number of cells wide get exactly
@@ -67,7 +75,8 @@ impl GridSpec {
                 width_m: w,
                 height_m: h,
                 cell_m,
-                cells: cells.min(usize::MAX as f64) as usize,
+                columns: width,
+                rows: height,
                 max: MAX_CELLS,
             });
         }
@@ -159,5 +168,13 @@ mod tests {
         assert!(GridSpec::covering(b, 0.0).is_err());
         let huge = Bounds { min_x: 0.0, min_y: 0.0, max_x: 1e6, max_y: 1e6 };
         assert!(matches!(GridSpec::covering(huge, 1.0), Err(GridError::TooLarge { .. })));
+        // Sizes past any count are said as the numbers they are, not a saturated integer.
+        let e = GridSpec::covering(Bounds { min_x: 0.0, min_y: 0.0, max_x: 1e308, max_y: 1e308 }, 1.0).unwrap_err();
+        assert!(e.to_string().starts_with("a 1e308 m × 1e308 m site at 1 m cells needs 1e308 × 1e308 cells"), "{e}");
+        let e = GridSpec::covering(Bounds { min_x: -1e308, min_y: 0.0, max_x: 1e308, max_y: 1.0 }, 1.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "the site bounds [-1e308, 0, 1e308, 1] (min_x, min_y, max_x, max_y) are not finite or empty"
+        );
     }
 }

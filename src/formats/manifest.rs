@@ -342,6 +342,19 @@ pub(crate) fn validate_config(file: &str, c: &DrillConfig) -> Result<(), FormatE
                 "\"bounds\" must be [min_x, min_y, max_x, max_y] with min < max",
             ));
         }
+        if !((b.max_x - b.min_x).is_finite() && (b.max_y - b.min_y).is_finite()) {
+            return Err(FormatError::file(
+                file,
+                ErrorKind::BadValue,
+                format!(
+                    "\"bounds\" [{}, {}, {}, {}] span more metres than a number holds",
+                    Num(b.min_x),
+                    Num(b.min_y),
+                    Num(b.max_x),
+                    Num(b.max_y)
+                ),
+            ));
+        }
     }
     if let Frame::Wgs84 { lat_deg, lon_deg } = c.frame
         && !wgs84::is_valid(lat_deg, lon_deg)
