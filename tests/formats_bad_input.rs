@@ -185,6 +185,24 @@ fn a_stray_time_far_from_the_rest_is_warned_about() {
 }
 
 #[test]
+fn measurements_before_the_start_are_warned_about_per_node() {
+    // n02's log starts two hours before drill.json's start (a receiver with the wrong date, or
+    // a wrong "start"): its early fixes are outside every window, and one warning says so,
+    // instead of a silence of two hours "fused" before t = 0.
+    let mut rows = vec!["-7200.5,n02,1.5,2,0".to_string(), "-7100,n02,1.5,2,0".to_string()];
+    rows.extend(positions_rows());
+    let l = with_manifest("positions.csv", &format!("t,node,x,y,indoor\n{}\n", rows.join("\n"))).unwrap();
+    assert_eq!(
+        l.warnings,
+        vec![
+            "n02: 2 measurements before the drill's start (from t = -7200.5 s, 2.0 h before it) are not used: is the clock or the date of its log wrong, or drill.json's \"start\"?"
+                .to_string()
+        ]
+    );
+    assert_eq!(formats::drill_warnings(&l.drill), l.warnings);
+}
+
+#[test]
 fn truncated_files_are_named_as_truncated() {
     // A CSV cut in its last line: that row is skipped (1 of 20) and the warning says why.
     let text = positions_with(&[]);

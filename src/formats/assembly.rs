@@ -181,6 +181,7 @@ impl Assembly {
         }
         self.drill.sort();
         validate_drill(file_for_errors, &self.drill)?;
+        self.warnings.extend(before_start_warnings(&self.drill));
         if let Some(w) = long_gap_warning(&self.drill) {
             self.warnings.push(w);
         }
@@ -264,7 +265,8 @@ pub(crate) fn long_gap_warning(d: &Drill) -> Option<String> {
     let mut t: Vec<f64> = (d.fixes.iter().map(|f| f.t_s))
         .chain(d.beacons.iter().map(|b| b.t_s()))
         .chain(d.scans.iter().map(|s| s.t_s))
-        .filter(|t| t.is_finite())
+        // Before the start there are no windows (those are said by `before_start_warnings`).
+        .filter(|t| t.is_finite() && *t >= 0.0)
         .collect();
     t.sort_by(f64::total_cmp);
     let span = t.last()? - t.first()?;
@@ -273,7 +275,7 @@ pub(crate) fn long_gap_warning(d: &Drill) -> Option<String> {
     if gap < LONG_GAP_S || gap < 0.5 * span {
         return None;
     }
-    let long = if gap >= 86_400.0 { format!("{:.1} days", gap / 86_400.0) } else { format!("{:.1} h", gap / 3600.0) };
+    let long = span_text(gap);
     // Window k holds [k·w, (k + 1)·w): those after a's and before b's hold nothing.
     let w = d.config.window_s;
     let windows = ((b / w).floor() - (a / w).floor() - 1.0).max(0.0);
@@ -284,6 +286,43 @@ pub(crate) fn long_gap_warning(d: &Drill) -> Option<String> {
         Num(b),
         Num(windows)
     ))
+}
+
+/// A long span of time in hours or days ("2.0 h", "23.1 days"; "1.2e303 days" for a clock
+/// that is nowhere near right).
+fn span_text(s: f64) -> String {
+    if s >= 86_400.0 { format!("{:.1} days", Num(s / 86_400.0)) } else { format!("{:.1} h", Num(s / 3600.0)) }
+}
+
+/// One warning for each node with measurements before the drill's start (t < 0): the windows
+/// begin at the start, so they are not used, and such times are more often a log's wrong clock
+/// or date, or a wrong "start", than data meant to be left out.
+pub(crate) fn before_start_warnings(d: &Drill) -> Vec<String> {
+    let mut early = vec![(0usize, 0f64); d.nodes.len()];
+    let mut note = |node: NodeId, t: f64| {
+        if t < 0.0
+            && let Some((n, first)) = early.get_mut(usize::from(node))
+        {
+            (*n, *first) = (*n + 1, first.min(t));
+        }
+    };
+    d.fixes.iter().for_each(|f| note(f.node, f.t_s));
+    d.scans.iter().for_each(|s| note(s.node, s.t_s));
+    d.beacons.iter().for_each(|b| note(b.sender, b.t_s()));
+    early
+        .iter()
+        .zip(&d.nodes)
+        .filter(|((n, _), _)| *n > 0)
+        .map(|(&(n, first), node)| {
+            let (what, ago) = (if n == 1 { "measurement" } else { "measurements" }, span_text(-first));
+            let ago = if -first >= 3600.0 { format!(", {ago} before it") } else { String::new() };
+            format!(
+                "{}: {n} {what} before the drill's start (from t = {} s{ago}) are not used: is the clock or the date of its log wrong, or drill.json's \"start\"?",
+                node.name,
+                Num(first)
+            )
+        })
+        .collect()
 }
 
 /// The invariants the engine relies on: node ids in range, finite times, positions and

@@ -444,7 +444,9 @@ fn assembled(mut asm: Assembly, name: String) -> Result<Loaded, FormatError> {
 /// The warnings about a whole drill (not about one of its files) that reading gives: those
 /// [`add_files`] gives again, computed afresh, for the drill with the files added.
 pub fn drill_warnings(d: &Drill) -> Vec<String> {
-    assembly::long_gap_warning(d).into_iter().collect()
+    let mut w = assembly::before_start_warnings(d);
+    w.extend(assembly::long_gap_warning(d));
+    w
 }
 
 /// Adds single files (a GPX for a node, a CARMEN log, a table) to the open drill. The result
