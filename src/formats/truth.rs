@@ -88,27 +88,31 @@ pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<(Truth, Vec<String>), For
     let mut ignored = 0usize;
     for (i, f) in c.features.iter().enumerate() {
         let kind = f.properties.as_ref().and_then(|p| p.get("kind")).and_then(Value::as_str);
-        let bad = |what: &str| {
+        // `shape`: what the geometry needs besides finite positions.
+        let bad = |what: &str, shape: &str| {
             FormatError::new(
                 file,
                 At::Item(format!("feature {i}")),
                 ErrorKind::BadValue,
-                format!("{what}: expected finite [x, y] positions, rings of at least 3 points"),
+                format!("{what}: expected finite [x, y] positions, {shape}"),
             )
         };
+        let rings = "rings of at least 3 points";
         match (kind, f.geometry.as_ref().map(|g| g.kind.as_str())) {
             (Some("obstacle"), Some("Polygon")) => {
                 let g = f.geometry.as_ref().map_or(&Value::Null, |g| &g.coordinates);
-                truth.obstacles.push(polygon(g).ok_or_else(|| bad("obstacle Polygon"))?);
+                truth.obstacles.push(polygon(g).ok_or_else(|| bad("obstacle Polygon", rings))?);
             }
             (Some("obstacle"), Some("MultiPolygon")) => {
                 let g = f.geometry.as_ref().map_or(&Value::Null, |g| &g.coordinates);
                 let polys: Option<Vec<Polygon>> = g.as_array().and_then(|a| a.iter().map(polygon).collect());
-                truth.obstacles.extend(polys.ok_or_else(|| bad("obstacle MultiPolygon"))?);
+                truth.obstacles.extend(polys.ok_or_else(|| bad("obstacle MultiPolygon", rings))?);
             }
             (Some("path"), Some("LineString")) => {
                 let g = f.geometry.as_ref().map_or(&Value::Null, |g| &g.coordinates);
-                let p = line_string(g).filter(|p| p.len() >= 2).ok_or_else(|| bad("path LineString"))?;
+                let p = line_string(g)
+                    .filter(|p| p.len() >= 2)
+                    .ok_or_else(|| bad("path LineString", "at least 2 of them"))?;
                 truth.paths.push(p);
             }
             _ => ignored += 1,
@@ -189,5 +193,13 @@ mod tests {
           {"type":"Feature","properties":{"kind":"obstacle"},"geometry":{"type":"Polygon","coordinates":[[[0,0],[1,"x"],[1,1]]]}}]}"#;
         let e = read("truth.geojson", g).unwrap_err();
         assert!(e.to_string().starts_with("truth.geojson feature 0: obstacle Polygon"), "{e}");
+        // A path of one point: what a path needs, not what a ring does.
+        let g = br#"{"type":"FeatureCollection","features":[
+          {"type":"Feature","properties":{"kind":"path"},"geometry":{"type":"LineString","coordinates":[[0,0]]}}]}"#;
+        let e = read("truth.geojson", g).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "truth.geojson feature 0: path LineString: expected finite [x, y] positions, at least 2 of them"
+        );
     }
 }
