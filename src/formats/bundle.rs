@@ -449,7 +449,7 @@ impl<B: AsRef<[u8]>> Decoding<B> {
                 } else if ranges.pos != ranges.data.len() {
                     return Err(FormatError::new(
                         name,
-                        At::Byte(HEADER_LEN as u64),
+                        data_at(true, ranges.start + ranges.pos),
                         ErrorKind::Corrupt,
                         format!("{} unexpected bytes after the drill data", ranges.data.len() - ranges.pos),
                     ));
@@ -555,19 +555,34 @@ fn scan_with_ranges(name: &str, i: usize, s: ScanShell, ranges: &mut RangesAt) -
     })
 }
 
+/// Where a position in a bundle's drill data lies: a byte of the file (version 1), or of the
+/// data decompressed from it (version 2), past the end of the file as often as not.
+fn data_at(inflated: bool, pos: usize) -> At {
+    if inflated {
+        At::Item(format!("byte {pos} of the decompressed data"))
+    } else {
+        At::Byte((HEADER_LEN + pos) as u64)
+    }
+}
+
 /// Decodes postcard data, naming the byte where it went wrong.
 fn decode_postcard<T: serde::de::DeserializeOwned>(
     name: &str,
     body: &[u8],
-    offset: usize,
+    inflated: bool,
     what: &str,
 ) -> Result<(T, usize), FormatError> {
     let pos = Cell::new(0usize);
     let mut de = postcard::Deserializer::from_flavor(Counting { data: body, pos: &pos });
     REFUSED.with(|r| r.borrow_mut().take());
     let decoded = T::deserialize(&mut de);
-    let at = At::Byte((offset + pos.get()) as u64);
+    let at = data_at(inflated, pos.get());
     let value = decoded.map_err(|e| match (e, REFUSED.with(|r| r.borrow_mut().take())) {
+        // Decompressed data that end early came from a complete compressed stream: damage, not
+        // a cut file (a cut file ends the stream first).
+        (postcard::Error::DeserializeUnexpectedEnd, _) if inflated => {
+            FormatError::new(name, at.clone(), ErrorKind::Corrupt, format!("the {what} end early (a damaged bundle)"))
+        }
         (postcard::Error::DeserializeUnexpectedEnd, _) => FormatError::new(
             name,
             at.clone(),
@@ -583,14 +598,14 @@ fn decode_postcard<T: serde::de::DeserializeOwned>(
 }
 
 fn decode_v1(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
-    let (incoming, used): (Incoming<Scan>, usize) = decode_postcard(name, body, HEADER_LEN, "drill data")?;
+    let (incoming, used): (Incoming<Scan>, usize) = decode_postcard(name, body, false, "drill data")?;
     let (scans, mut drill) = incoming.split();
     drill.scans = scans;
     let left = body.len() - used.min(body.len());
     if left > 0 {
         return Err(FormatError::new(
             name,
-            At::Byte((HEADER_LEN + used) as u64),
+            data_at(false, used),
             ErrorKind::Corrupt,
             format!("{left} unexpected bytes after the drill data"),
         ));
@@ -600,7 +615,7 @@ fn decode_v1(name: &str, body: &[u8]) -> Result<Drill, FormatError> {
 
 /// The drill's fields out of the inflated data; the scans' ranges are what follows them.
 fn decode_v2(name: &str, mut inflated: Vec<u8>) -> Result<Stage, FormatError> {
-    let (incoming, used): (Incoming<ScanShell>, usize) = decode_postcard(name, &inflated, 0, "drill data")?;
+    let (incoming, used): (Incoming<ScanShell>, usize) = decode_postcard(name, &inflated, true, "drill data")?;
     // The scans' ranges stay in the inflated buffer, which they share (without the part the
     // drill's other fields were decoded from).
     inflated.drain(..used.min(inflated.len()));
@@ -732,8 +747,8 @@ mod tests {
             let padding = vec![0; capacity::MAX_BEACON_EVENTS + 2];
             for (lists, stop, why) in cases {
                 let e = read("d.rmap", &bundle_of(version, &[&config, &lists, &padding])).unwrap_err();
-                let header = if version == 1 { HEADER_LEN } else { 0 };
-                let at = At::Byte((header + config.len() + stop) as u64);
+                // Version 2's positions are in the decompressed data, and said so.
+                let at = data_at(version == 2, config.len() + stop);
                 assert_eq!((e.kind, &e.at), (ErrorKind::Corrupt, &at), "version {version}: {e}");
                 assert!(e.to_string().contains(&format!("the drill data hold {why}")), "{e}");
             }
