@@ -248,6 +248,30 @@ fn truncated_files_are_named_as_truncated() {
         ErrorKind::Truncated,
         "d.zip: the zip archive is truncated or damaged",
     );
+    // An entry compressed with a method other than deflate (here marked bzip2, method 12, in
+    // its local header and the directory): refused by name, not as a damaged archive.
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    w.start_file("d/drill.json", stored).unwrap();
+    w.write_all(MANIFEST.as_bytes()).unwrap();
+    let mut z = w.finish().unwrap().into_inner();
+    for (signature, at) in [(b"PK\x03\x04", 8), (b"PK\x01\x02", 10)] {
+        let i = z.windows(4).position(|s| s == signature).unwrap();
+        z[i + at..i + at + 2].copy_from_slice(&12u16.to_le_bytes());
+    }
+    let e = assert_error(
+        load(vec![f("d.zip", &z)]),
+        ErrorKind::Unrecognised,
+        "d.zip entry \"d/drill.json\": compressed with",
+    );
+    assert!(e.to_string().contains("which this viewer does not read"), "{e}");
+    // Entries named `../drill.json` (a zip made from inside the folder's subfolder) are the
+    // drill's files: names only, nothing is written there.
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    w.start_file("../drill.json", zip::write::SimpleFileOptions::default()).unwrap();
+    w.write_all(MANIFEST.as_bytes()).unwrap();
+    let l = load(vec![f("up.zip", w.finish().unwrap().into_inner())]).unwrap();
+    assert_eq!(l.drill.nodes.len(), 2);
     // A bundle cut short: the byte offset where the data ends.
     let b = bundle::write(&load(vec![f("drill.json", MANIFEST)]).unwrap().drill);
     let e = assert_error(load(vec![f("d.rmap", &b[..b.len() - 4])]), ErrorKind::Truncated, "d.rmap byte ");

@@ -54,9 +54,10 @@ pub(crate) fn size_text(bytes: u64) -> String {
     }
 }
 
-/// `a\b/./c` → `a/b/c`; leading `/` and `./` dropped.
+/// `a\b/./c` → `a/b/c`; leading `/` and `./` dropped, and `..` too (a zip of `../drill.json`,
+/// …): paths here only name files, nothing is written to them.
 pub(crate) fn clean_path(p: &str) -> String {
-    p.replace('\\', "/").split('/').filter(|c| !c.is_empty() && *c != ".").collect::<Vec<_>>().join("/")
+    p.replace('\\', "/").split('/').filter(|c| !matches!(*c, "" | "." | "..")).collect::<Vec<_>>().join("/")
 }
 
 fn lower_ends_with(name: &str, suffix: &str) -> bool {
@@ -183,6 +184,19 @@ fn unzip(
         })?;
         if entry.is_dir() {
             continue;
+        }
+        // Deflate (and stored) is what every zip tool writes by default; bzip2, LZMA or zstd
+        // entries would otherwise fail to read as if the archive were damaged.
+        if !matches!(entry.compression(), zip::CompressionMethod::Stored | zip::CompressionMethod::Deflated) {
+            return Err(FormatError::new(
+                name,
+                at,
+                ErrorKind::Unrecognised,
+                format!(
+                    "compressed with {}, which this viewer does not read: zip the folder again with the usual (deflate) compression",
+                    entry.compression()
+                ),
+            ));
         }
         if entry.encrypted() {
             return Err(FormatError::new(name, at, ErrorKind::Corrupt, ENCRYPTED));
