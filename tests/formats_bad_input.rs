@@ -109,6 +109,14 @@ fn extreme_values_are_quoted_short() {
     let manifest = MANIFEST.replace("\"start\"", "\"radio_range_m\": -1e308, \"start\"");
     let e = assert_error(load(vec![f("drill.json", manifest)]), ErrorKind::BadValue, "drill.json");
     assert!(e.message.ends_with("\"radio_range_m\" is -1e308: expected a number above 0"), "{e}");
+    // A name that would recolour a terminal (an escape sequence) or reorder the text after it
+    // (a right-to-left override), from drill.json or a bundle: those characters show as `·`.
+    let manifest = MANIFEST.replace("\"start\"", "\"name\": \"\\u001b[31mred\\u202e\", \"start\"");
+    let l = load(vec![f("drill.json", manifest)]).unwrap();
+    assert_eq!(l.drill.config.name, "·[31mred·");
+    let mut d = l.drill;
+    d.config.name = "\u{1b}]0;title\u{7}".into();
+    assert_eq!(load(vec![f("d.rmap", bundle::write(&d))]).unwrap().drill.config.name, "·]0;title·");
     // Bounds of finite numbers whose width is not one: refused by the manifest, by name.
     let manifest = MANIFEST.replace("\"start\"", "\"bounds\": [-1e308, 0, 1e308, 10], \"start\"");
     let e = assert_error(load(vec![f("drill.json", manifest)]), ErrorKind::BadValue, "drill.json");

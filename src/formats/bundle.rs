@@ -459,6 +459,8 @@ impl<B: AsRef<[u8]>> Decoding<B> {
             }
             Stage::Check(mut drill) => {
                 super::assembly::validate_drill(name, &drill)?;
+                // As drill.json's name is read.
+                drill.config.name = super::text::printable(&drill.config.name);
                 drill.sort();
                 return Ok(Some(drill));
             }

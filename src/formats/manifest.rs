@@ -241,7 +241,8 @@ pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<Manifest, FormatError> {
         })?),
     };
     let config = DrillConfig {
-        name: m.name.unwrap_or_default(),
+        // Shown on terminals and in messages as it is: nothing in it may act on them.
+        name: m.name.as_deref().map(super::text::printable).unwrap_or_default(),
         frame: parse_frame(file, text, value.get("frame"))?,
         window_s: m.window_s.unwrap_or(d.window_s),
         radio_range_m: m.radio_range_m.unwrap_or(d.radio_range_m),

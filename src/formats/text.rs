@@ -86,12 +86,25 @@ pub(crate) fn header_matches(found: &[&str], expected: &[&str]) -> bool {
 /// A short, printable excerpt of untrusted text for a message.
 pub(crate) fn excerpt(s: &str) -> String {
     const MAX_CHARS: usize = 40;
-    let clean: String = s.chars().map(|c| if c.is_control() { '·' } else { c }).collect();
+    let clean = printable(s);
     if clean.chars().count() > MAX_CHARS {
         format!("{}…", clean.chars().take(MAX_CHARS).collect::<String>())
     } else {
         clean
     }
+}
+
+/// Characters that would act on a terminal or a text's layout instead of showing: control
+/// characters (an escape sequence that recolours or clears a terminal) and the bidirectional
+/// overrides and isolates (which reorder what follows them).
+fn acts(c: char) -> bool {
+    c.is_control() || matches!(c, '\u{200E}' | '\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
+}
+
+/// `s` with each character that [`acts`] shown as `·`: text from a file that a message or a
+/// terminal shows as it is (a drill's name).
+pub(crate) fn printable(s: &str) -> String {
+    s.chars().map(|c| if acts(c) { '·' } else { c }).collect()
 }
 
 /// Why a field is not a usable number, as the tail of a message.
