@@ -250,6 +250,17 @@ impl Drill {
     }
 
     /// Time of the last measurement, in seconds since the drill start.
+    /// What ends the drill: its latest measurement, said for a person ("a position fix of n01
+    /// at t = 1e9 s"), so that a drill too long to fuse names the row to look at.
+    pub fn last_measurement(&self) -> Option<String> {
+        let named = |node: NodeId| self.nodes.get(usize::from(node)).map_or("?", |n| n.name.as_str());
+        let f = self.fixes.last().map(|f| (f.t_s, "a position fix", f.node));
+        let b = self.beacons.last().map(|b| (b.t_s(), "a beacon", b.sender));
+        let s = self.scans.last().map(|s| (s.t_s, "a scan", s.node));
+        let (t, what, node) = [f, b, s].into_iter().flatten().max_by(|x, y| x.0.total_cmp(&y.0))?;
+        Some(format!("{what} of {} at t = {} s", named(node), crate::num::Num(t)))
+    }
+
     pub fn duration_s(&self) -> f64 {
         let f = self.fixes.last().map_or(0.0, |f| f.t_s);
         let b = self.beacons.last().map_or(0.0, |b| b.t_s());

@@ -194,7 +194,10 @@ fn a_bad_file_is_reported_and_the_drill_stays() {
     folders::replace(&mut late, "positions.csv", "\n60,n03,", "\n1500000,n03,");
     h.state_mut().push(Command::OpenFiles(late));
     settle(&mut h);
-    assert!(h.state().error().unwrap().contains("node-windows"), "{:?}", h.state().error());
+    let e = h.state().error().unwrap();
+    assert!(e.contains("node-windows"), "{e}");
+    // It names what ends the drill, the row to look for.
+    assert!(e.contains("The drill ends with a position fix of n03 at t = 1500000 s"), "{e}");
     assert_eq!(h.state().session().unwrap().drill, before);
 }
 

@@ -136,19 +136,20 @@ pub enum WindowError {
     BadWindow(f64),
     #[error(
         "the drill lasts {:.0} s, {:.0} windows of {} s (window_s); at most {max} are supported (a longer \
-         window_s, or is the clock of one log wrong?)",
+         window_s, or is the clock of one log wrong? The drill ends with {last})",
         Num(*.duration_s),
         Num(*.windows),
         Num(*.window_s)
     )]
-    TooLong { duration_s: f64, window_s: f64, windows: f64, max: usize },
+    TooLong { duration_s: f64, window_s: f64, windows: f64, max: usize, last: String },
     #[error(
         "the drill lasts {:.0} s, {windows} windows of {} s (window_s) for each of its {nodes} nodes; at most {max} \
-         node-windows are supported (is the clock of one log wrong, or would a longer window_s do?)",
+         node-windows are supported (is the clock of one log wrong, or would a longer window_s do? The drill ends \
+         with {last})",
         Num(*.duration_s),
         Num(*.window_s)
     )]
-    TooManyNodes { duration_s: f64, window_s: f64, windows: usize, nodes: usize, max: usize },
+    TooManyNodes { duration_s: f64, window_s: f64, windows: usize, nodes: usize, max: usize, last: String },
 }
 
 /// Builds the per-node tracks: fixes sorted by time, indoor runs straightened into lines.
@@ -272,7 +273,13 @@ pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, Wi
     let duration = drill.duration_s().max(0.0);
     let n = window_count(duration, dt);
     if n.is_nan() || n > MAX_WINDOWS as f64 {
-        return Err(WindowError::TooLong { duration_s: duration, window_s: dt, windows: n, max: MAX_WINDOWS });
+        return Err(WindowError::TooLong {
+            duration_s: duration,
+            window_s: dt,
+            windows: n,
+            max: MAX_WINDOWS,
+            last: drill.last_measurement().unwrap_or_default(),
+        });
     }
     let n = n as usize;
     if n.saturating_mul(drill.nodes.len()) > MAX_NODE_WINDOWS {
@@ -282,6 +289,7 @@ pub fn build_windows(drill: &Drill, params: &WindowParams) -> Result<Windows, Wi
             windows: n,
             nodes: drill.nodes.len(),
             max: MAX_NODE_WINDOWS,
+            last: drill.last_measurement().unwrap_or_default(),
         });
     }
     let window_of = |t: f64| window_index(t, dt).map(|k| k.min(n - 1));
@@ -451,6 +459,16 @@ mod tests {
             assert!(last.t0_s <= end_s && end_s < last.t1_s, "end {end_s} s in [{}, {})", last.t0_s, last.t1_s);
             assert!(last.positions[0].is_some(), "end {end_s} s: the fix at the end is in the last window");
         }
+    }
+
+    #[test]
+    fn a_drill_too_long_to_fuse_names_what_ends_it() {
+        // One fix of n02 at t = 10⁹ s, a clock 31 years off: refused before any window is made.
+        let mut drill = two_nodes(Vec::new());
+        drill.fixes.push(PositionFix { t_s: 1e9, node: 1, xy: Some([0.0, 0.0]), indoor: false });
+        let e = build_windows(&drill, &WindowParams::for_drill(&drill)).unwrap_err();
+        assert!(matches!(e, WindowError::TooLong { .. }), "{e}");
+        assert!(e.to_string().ends_with("The drill ends with a position fix of n02 at t = 1000000000 s)"), "{e}");
     }
 
     #[test]
