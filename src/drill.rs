@@ -261,6 +261,27 @@ impl Drill {
         Some(format!("{what} of {} at t = {} s", named(node), crate::num::Num(t)))
     }
 
+    /// The two positions farthest apart along the longer axis of the positions' extent, said
+    /// for a person ("x from 0 m, a position fix of n01 at t = 0 s, to 6355508 m, a position fix
+    /// of n05 at t = 12 s"): what to look at when that extent is too large a site.
+    pub fn extent_ends(&self) -> Option<String> {
+        let named = |node: NodeId| self.nodes.get(usize::from(node)).map_or("?", |n| n.name.as_str());
+        let fixes = self.fixes.iter().filter_map(|f| f.xy.map(|p| (p, "a position fix", f.node, f.t_s)));
+        let scans = self.scans.iter().filter_map(|s| s.xy.map(|p| (p, "a scan", s.node, s.t_s)));
+        let all: Vec<_> = fixes.chain(scans).filter(|(p, ..)| p[0].is_finite() && p[1].is_finite()).collect();
+        let ends = |axis: usize| {
+            let lo = all.iter().min_by(|a, b| a.0[axis].total_cmp(&b.0[axis]))?;
+            let hi = all.iter().max_by(|a, b| a.0[axis].total_cmp(&b.0[axis]))?;
+            Some((hi.0[axis] - lo.0[axis], lo, hi))
+        };
+        let (x, y) = (ends(0)?, ends(1)?);
+        let (axis, (_, lo, hi)) = if x.0 >= y.0 { (0, x) } else { (1, y) };
+        let say = |e: &([f64; 2], &str, NodeId, f64)| {
+            format!("{} m, {} of {} at t = {} s", crate::num::Num(e.0[axis]), e.1, named(e.2), crate::num::Num(e.3))
+        };
+        Some(format!("{} from {}, to {}", ["x", "y"][axis], say(lo), say(hi)))
+    }
+
     pub fn duration_s(&self) -> f64 {
         let f = self.fixes.last().map_or(0.0, |f| f.t_s);
         let b = self.beacons.last().map_or(0.0, |b| b.t_s());

@@ -32,7 +32,7 @@ pub enum GridError {
     )]
     BadBounds(Bounds),
     #[error(
-        "a {} m × {} m site at {} m cells needs {} × {} cells, more than the {max} this build \
+        "a {:.0} m × {:.0} m site at {} m cells needs {} × {} cells, more than the {max} this build \
          holds: use larger cells or smaller bounds",
         Num(*.width_m),
         Num(*.height_m),

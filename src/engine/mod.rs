@@ -49,6 +49,9 @@ use window::{PositionLog, WindowParams};
 pub enum EngineError {
     #[error(transparent)]
     Grid(#[from] grid::GridError),
+    /// A site too large for the grid that is the positions' extent (no bounds were given).
+    #[error("{grid} (the site is the positions' extent, as drill.json gives no \"bounds\": {ends})")]
+    PositionsTooFar { grid: grid::GridError, ends: String },
     #[error(transparent)]
     Window(#[from] window::WindowError),
     #[error("{} must be a positive number, got {}", .0, Num(*.1))]
@@ -202,7 +205,12 @@ impl EngineConfig {
             }
         }
         KernelBank::check(c.gps_sigma_m, c.pdr_sigma_m, c.cell_m)?;
-        let grid = GridSpec::covering(drill.bounds(), c.cell_m)?;
+        let grid = GridSpec::covering(drill.bounds(), c.cell_m).map_err(|grid| match drill.extent_ends() {
+            Some(ends) if c.bounds.is_none() && matches!(grid, grid::GridError::TooLarge { .. }) => {
+                EngineError::PositionsTooFar { grid, ends }
+            }
+            _ => EngineError::Grid(grid),
+        })?;
         let windows = window::window_count(drill.duration_s(), c.window_s);
         let checkpoint_every = checkpoint_spacing(windows, grid.len());
         let window = WindowParams::for_drill(drill);
@@ -835,5 +843,29 @@ mod tests {
             assert!(every >= 16 && held <= CHECKPOINT_BUDGET, "{windows} windows of {cells} cells: {held} bytes");
         }
         assert_eq!(checkpoint_spacing(601.0, 23_800), 16);
+    }
+
+    #[test]
+    fn a_site_too_large_from_its_positions_names_the_fixes_that_make_it() {
+        // Two nodes near the origin; one fix of n02, 6 355 km east (a longitude off by 57°):
+        // without "bounds" the site is the positions' extent, far past the cells a grid holds.
+        use crate::drill::{NodeId, NodeInfo, PositionFix};
+        let fix = |t_s: f64, node: NodeId, x: f64| PositionFix { t_s, node, xy: Some([x, 1.0]), indoor: false };
+        let mut drill = Drill {
+            nodes: ["n01", "n02"].map(|name| NodeInfo { name: name.into(), lrs: false }).into(),
+            fixes: vec![fix(0.0, 0, 0.0), fix(1.0, 1, 5.0), fix(2.0, 1, 6_355_508.0), fix(3.0, 0, 2.0)],
+            ..Drill::default()
+        };
+        let e = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap_err();
+        assert!(matches!(e, EngineError::PositionsTooFar { .. }), "{e}");
+        assert!(
+            e.to_string().ends_with(
+                "(the site is the positions' extent, as drill.json gives no \"bounds\": x from 0 m, a position fix of n01 at t = 0 s, to 6355508 m, a position fix of n02 at t = 2 s)"
+            ),
+            "{e}"
+        );
+        // Bounds that are too large themselves are said as such.
+        drill.config.bounds = Some(crate::drill::Bounds { min_x: 0.0, min_y: 0.0, max_x: 1e5, max_y: 1e5 });
+        assert!(matches!(EngineConfig::for_drill(&drill, Method::Adaptive), Err(EngineError::Grid(_))));
     }
 }
