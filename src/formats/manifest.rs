@@ -104,6 +104,13 @@ fn json_error(file: &str, e: &serde_json::Error) -> FormatError {
     // serde_json's message ends in "at line L column C"; the line goes in front instead.
     let msg = e.to_string();
     let msg = msg.split(" at line ").next().unwrap_or(&msg).to_string();
+    // serde_json's words for a list longer than its key takes (`"bounds": [0, 0, 60, 40, 5]`),
+    // or for text after the document's end.
+    let msg = if msg == "trailing characters" {
+        "more than expected here: a list with too many values, or text after the end".to_string()
+    } else {
+        msg
+    };
     FormatError::line(file, e.line().max(1) as u64, kind, format!("{msg} (column {})", e.column()))
 }
 
@@ -483,6 +490,16 @@ mod tests {
             .unwrap_err();
         assert_eq!(e.kind, ErrorKind::BadValue);
         assert!(e.to_string().starts_with("drill.json line 2: invalid type: string \"abc\""), "{e}");
+        // Five numbers where bounds take four: said as such, not as serde's "trailing characters".
+        let e = read(
+            "drill.json",
+            b"{\"format\": \"rescuemap-drill/1\",\n \"bounds\": [0, 0, 60, 40, 5],\n \"nodes\": []}",
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().starts_with("drill.json line 2: more than expected here: a list with too many values"),
+            "{e}"
+        );
         // R_L beyond the scanner's reach; R_L at the reach is fine.
         let lrs = |r_l: f64| {
             format!(
