@@ -249,7 +249,6 @@ impl Drill {
         self.nodes.iter().position(|n| n.name == name).map(|i| i as NodeId)
     }
 
-    /// Time of the last measurement, in seconds since the drill start.
     /// What ends the drill: its latest measurement, said for a person ("a position fix of n01
     /// at t = 1e9 s"), so that a drill too long to fuse names the row to look at.
     pub fn last_measurement(&self) -> Option<String> {
@@ -282,6 +281,7 @@ impl Drill {
         Some(format!("{} from {}, to {}", ["x", "y"][axis], say(lo), say(hi)))
     }
 
+    /// Time of the last measurement, in seconds since the drill start.
     pub fn duration_s(&self) -> f64 {
         let f = self.fixes.last().map_or(0.0, |f| f.t_s);
         let b = self.beacons.last().map_or(0.0, |b| b.t_s());

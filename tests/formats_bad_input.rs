@@ -197,17 +197,29 @@ fn measurements_before_the_start_are_warned_about_per_node() {
     // n02's log starts two hours before drill.json's start (a receiver with the wrong date, or
     // a wrong "start"): its early fixes are outside every window, and one warning says so,
     // instead of a silence of two hours "fused" before t = 0.
+    // A log that begins half a minute early (n01, a receiver switched on early) is not.
     let mut rows = vec!["-7200.5,n02,1.5,2,0".to_string(), "-7100,n02,1.5,2,0".to_string()];
+    rows.push("-30,n01,1.5,2,0".to_string());
     rows.extend(positions_rows());
     let l = with_manifest("positions.csv", &format!("t,node,x,y,indoor\n{}\n", rows.join("\n"))).unwrap();
     assert_eq!(
         l.warnings,
         vec![
-            "n02: 2 measurements before the drill's start (from t = -7200.5 s, 2.0 h before it) are not used: is the clock or the date of its log wrong, or drill.json's \"start\"?"
+            "n02: 2 position fixes before the drill's start (from t = -7200.5 s, 2.0 h before it) lie in no window: is the clock or the date of its log wrong, or drill.json's \"start\"?"
                 .to_string()
         ]
     );
     assert_eq!(formats::drill_warnings(&l.drill), l.warnings);
+    // Fixes, scans and beacons are counted apart (a CARMEN scan is a fix and a scan); one scan
+    // is said as one.
+    let scans = "t,node,yaw_deg,pitch_deg,roll_deg,angle_min_deg,angle_step_deg,ranges\n-300,n01,90,0,0,-90,90,1 2 3\n";
+    let l = with_manifest("scans.csv", scans).unwrap();
+    assert!(
+        l.warnings[0]
+            .starts_with("n01: 1 scan before the drill's start (from t = -300 s, 5.0 min before it) lies in no window"),
+        "{:?}",
+        l.warnings
+    );
 }
 
 #[test]
@@ -240,12 +252,29 @@ fn truncated_files_are_named_as_truncated() {
     assert_eq!(l.drill.scans.len(), 1);
     assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 3: no line end")), "{:?}", l.warnings);
     let beacons = "t,sender,seq,receiver\n5,n01,0,\n5.001,n01,0,n02\n6,n01,1,\n6.001,n01,1,n0";
-    let l = with_manifest("beacons.csv", &beacons[..beacons.len() - 3]).unwrap();
+    // Cut to `6.001,n01,1,`: four fields, which would read as a transmission.
+    let l = with_manifest("beacons.csv", &beacons[..beacons.len() - 2]).unwrap();
     assert_eq!(l.drill.beacons.len(), 3, "the cut reception is not read as a transmission");
     assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 5")), "{:?}", l.warnings);
-    // And the last line of a CARMEN log cut in its timestamps.
-    let l = load(vec![f("walk.log", format!("{log}FLASER 3 1.0 2.0 3.0 6 0 0 6 0 0 6.5 host 6."))]).unwrap();
+    // A positions.csv row cut anywhere lacks a column or its `indoor`: its whole last line
+    // without a line end (a file saved without one) is read.
+    let whole = "t,node,x,y,indoor\n0,n01,1.5,2,0\n1,n02,1.5,2,0";
+    assert_eq!(with_manifest("positions.csv", whole).unwrap().drill.fixes.len(), 2);
+    // A CARMEN line cut inside its ipc timestamp still reads, with the wrong time: skipped.
+    // With its host and logger timestamp after it, it is whole and read.
+    let l = load(vec![f("walk.log", format!("{log}FLASER 3 1.0 2.0 3.0 6 0 0 6 0 0 6."))]).unwrap();
     assert_eq!(l.drill.scans.len(), 6);
+    assert!(
+        l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 7: FLASER: no line end")),
+        "{:?}",
+        l.warnings
+    );
+    let l = load(vec![f("walk.log", format!("{log}FLASER 3 1.0 2.0 3.0 6 0 0 6 0 0 6.5 host 6.5"))]).unwrap();
+    assert_eq!(l.drill.scans.len(), 7);
+    // A log of one scan line, cut: still a laser log, with the warning (not "no FLASER lines").
+    let l = load(vec![f("one.log", "FLASER 3 1.0 2.0 3.0 0 0 0 0 0 0 0.")]).unwrap();
+    assert!(l.drill.scans.is_empty());
+    assert!(l.warnings.iter().any(|w| w.contains("cut off") && w.contains("line 1")), "{:?}", l.warnings);
     // A zip missing its end: refused.
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     w.start_file("d/drill.json", zip::write::SimpleFileOptions::default()).unwrap();
@@ -483,6 +512,13 @@ fn unrecognised_irrelevant_and_conflicting_files() {
         ErrorKind::Conflict,
         "d/truth.geojson.gz: d/truth.geojson and d/truth.geojson.gz are the same file, one of them compressed",
     );
+    // Files of the same name that are not one file compressed (one beside a zip holding the
+    // other) are read as before.
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    w.start_file("truth.geojson", zip::write::SimpleFileOptions::default()).unwrap();
+    w.write_all(truth.as_bytes()).unwrap();
+    let zipped = w.finish().unwrap().into_inner();
+    assert!(load(vec![f("drill.json", MANIFEST), f("truth.geojson", truth), f("t.zip", zipped)]).is_ok());
     let open = load(vec![f("drill.json", MANIFEST)]).unwrap().drill;
     assert_error(
         formats::add_files(&open, vec![f("drill.json", MANIFEST)], &Limits::default()),

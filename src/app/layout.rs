@@ -190,11 +190,12 @@ fn progress_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Command>) 
         let bar = egui::ProgressBar::new(fraction).text(text).desired_width((ui.available_width() - 120.0).max(120.0));
         ui.add(bar);
         // A read the browser never finishes would hold every later file behind it.
-        if app.intake.waiting() {
-            if ui.button("Stop").on_hover_text("Stop waiting for these files; later files go ahead").clicked() {
-                commands.push(Command::StopReading);
-            }
-        } else if loading
+        if app.intake.waiting()
+            && ui.button("Stop").on_hover_text("Stop waiting for these files; later files go ahead").clicked()
+        {
+            commands.push(Command::StopReading);
+        }
+        if loading
             && app.can_cancel()
             && ui.button("Cancel").on_hover_text("Stop loading and go back to the previous drill").clicked()
         {

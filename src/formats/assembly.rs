@@ -288,38 +288,61 @@ pub(crate) fn long_gap_warning(d: &Drill) -> Option<String> {
     ))
 }
 
-/// A long span of time in hours or days ("2.0 h", "23.1 days"; "1.2e303 days" for a clock
-/// that is nowhere near right).
+/// A span of time of a minute or more in minutes, hours or days ("5.0 min", "2.0 h", "23.1
+/// days"; "1.2e303 days" for a clock that is nowhere near right).
 fn span_text(s: f64) -> String {
-    if s >= 86_400.0 { format!("{:.1} days", Num(s / 86_400.0)) } else { format!("{:.1} h", Num(s / 3600.0)) }
+    if s >= 86_400.0 {
+        format!("{:.1} days", Num(s / 86_400.0))
+    } else if s >= 3600.0 {
+        format!("{:.1} h", Num(s / 3600.0))
+    } else {
+        format!("{:.1} min", Num(s / 60.0))
+    }
 }
 
-/// One warning for each node with measurements before the drill's start (t < 0): the windows
-/// begin at the start, so they are not used, and such times are more often a log's wrong clock
-/// or date, or a wrong "start", than data meant to be left out.
+/// How far before the drill's start a node's log must begin to be warned about: a receiver
+/// switched on a little early, or a CARMEN log's clock stepping back a second, is not a wrong
+/// clock.
+const EARLY_S: f64 = 60.0;
+
+/// One warning for each node whose log begins more than [`EARLY_S`] before the drill's start:
+/// what lies before t = 0 is in no window (fixes there only steer the track into window 0),
+/// and such times are more often a log's wrong clock or date, or a wrong "start", than data
+/// meant to be left out. Fixes, scans and the beacons a node sent are counted apart (a
+/// CARMEN scan is both a fix and a scan).
 pub(crate) fn before_start_warnings(d: &Drill) -> Vec<String> {
-    let mut early = vec![(0usize, 0f64); d.nodes.len()];
-    let mut note = |node: NodeId, t: f64| {
+    // Per node: fixes, scans and beacons before t = 0, and the earliest time.
+    let mut early = vec![([0usize; 3], 0f64); d.nodes.len()];
+    let mut note = |node: NodeId, kind: usize, t: f64| {
         if t < 0.0
-            && let Some((n, first)) = early.get_mut(usize::from(node))
+            && let Some((counts, first)) = early.get_mut(usize::from(node))
         {
-            (*n, *first) = (*n + 1, first.min(t));
+            counts[kind] += 1;
+            *first = first.min(t);
         }
     };
-    d.fixes.iter().for_each(|f| note(f.node, f.t_s));
-    d.scans.iter().for_each(|s| note(s.node, s.t_s));
-    d.beacons.iter().for_each(|b| note(b.sender, b.t_s()));
+    d.fixes.iter().for_each(|f| note(f.node, 0, f.t_s));
+    d.scans.iter().for_each(|s| note(s.node, 1, s.t_s));
+    d.beacons.iter().for_each(|b| note(b.sender, 2, b.t_s()));
+    let counted = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
     early
         .iter()
         .zip(&d.nodes)
-        .filter(|((n, _), _)| *n > 0)
-        .map(|(&(n, first), node)| {
-            let (what, ago) = (if n == 1 { "measurement" } else { "measurements" }, span_text(-first));
-            let ago = if -first >= 3600.0 { format!(", {ago} before it") } else { String::new() };
+        .filter(|((_, first), _)| *first < -EARLY_S)
+        .map(|(&(counts, first), node)| {
+            let names = [("position fix", "position fixes"), ("scan", "scans"), ("beacon", "beacons")];
+            let parts: Vec<String> =
+                counts.iter().zip(names).filter(|(n, _)| **n > 0).map(|(&n, (one, many))| counted(n, one, many)).collect();
+            let what = match parts.as_slice() {
+                [.., last] if parts.len() > 1 => format!("{} and {last}", parts[..parts.len() - 1].join(", ")),
+                _ => parts.concat(),
+            };
+            let verb = if counts.iter().sum::<usize>() == 1 { "lies" } else { "lie" };
             format!(
-                "{}: {n} {what} before the drill's start (from t = {} s{ago}) are not used: is the clock or the date of its log wrong, or drill.json's \"start\"?",
+                "{}: {what} before the drill's start (from t = {} s, {} before it) {verb} in no window: is the clock or the date of its log wrong, or drill.json's \"start\"?",
                 node.name,
-                Num(first)
+                Num(first),
+                span_text(-first)
             )
         })
         .collect()

@@ -541,7 +541,10 @@ fn scan_with_ranges(name: &str, i: usize, s: ScanShell, ranges: &mut RangesAt) -
             name,
             At::Item(format!("scan {i}")),
             ErrorKind::Corrupt,
-            format!("the ranges of scan {i} are damaged (inflated byte {})", ranges.start + ranges.pos),
+            format!(
+                "the ranges of scan {i} are damaged (at byte {} of the decompressed data)",
+                ranges.start + ranges.pos
+            ),
         )
     })?;
     Ok(Scan {
@@ -750,10 +753,22 @@ mod tests {
             for (lists, stop, why) in cases {
                 let e = read("d.rmap", &bundle_of(version, &[&config, &lists, &padding])).unwrap_err();
                 // Version 2's positions are in the decompressed data, and said so.
-                let at = data_at(version == 2, config.len() + stop);
+                let at = match version {
+                    1 => At::Byte((HEADER_LEN + config.len() + stop) as u64),
+                    _ => At::Item(format!("byte {} of the decompressed data", config.len() + stop)),
+                };
                 assert_eq!((e.kind, &e.at), (ErrorKind::Corrupt, &at), "version {version}: {e}");
                 assert!(e.to_string().contains(&format!("the drill data hold {why}")), "{e}");
             }
+            // Data that end inside the node list: cut short in version 1 (the file ends), damage
+            // in version 2 (its compressed stream was whole).
+            let e = read("d.rmap", &bundle_of(version, &[&config, &one])).unwrap_err();
+            let (kind, why) = match version {
+                1 => (ErrorKind::Truncated, "the file ends inside the drill data"),
+                _ => (ErrorKind::Corrupt, "the drill data end early (a damaged bundle)"),
+            };
+            assert_eq!(e.kind, kind, "{e}");
+            assert!(e.to_string().contains(why), "{e}");
             // A path of two points is a truth.
             let d = read("d.rmap", &bundle_of(version, &[&config, &truth(&[&none, &one, &varint(2), &point, &point])]));
             assert_eq!(d.unwrap().truth.unwrap().paths, vec![vec![[1.0, 2.0], [1.0, 2.0]]]);

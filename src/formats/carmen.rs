@@ -48,6 +48,20 @@ struct Pose {
     x: f64,
     y: f64,
     theta: f64,
+    /// The ipc timestamp is followed by the host and the logger's timestamp, as CARMEN writes
+    /// every line: a line cut short after them lost nothing that is read.
+    whole: bool,
+}
+
+/// Whether a line holds the host and the logger's timestamp after its ipc timestamp (at
+/// `ipc_at`), as a whole CARMEN line does.
+fn whole_after(tokens: &[&str], ipc_at: usize) -> bool {
+    tokens.len() >= ipc_at + 3
+}
+
+/// A last line without a line end that is not whole may have been cut inside what is read.
+fn unless_cut(whole: bool, terminated: bool) -> Result<(), (ErrorKind, String)> {
+    if whole || terminated { Ok(()) } else { Err((ErrorKind::Truncated, NO_LINE_END.into())) }
 }
 
 struct RawScan {
@@ -110,6 +124,7 @@ fn flaser(tokens: &[&str]) -> Result<RawScan, (ErrorKind, String)> {
         y: num(tokens, r + 1, "y")?,
         theta: num(tokens, r + 2, "theta")?,
         t_raw: num(tokens, r + 6, "ipc timestamp")?,
+        whole: whole_after(tokens, r + 6),
     };
     Ok(RawScan {
         robot_xy: [pose.x, pose.y],
@@ -138,6 +153,7 @@ fn robotlaser1(tokens: &[&str]) -> Result<RawScan, (ErrorKind, String)> {
         y: num(tokens, p + 1, "laser y")?,
         theta: num(tokens, p + 2, "laser theta")?,
         t_raw: num(tokens, p + 11, "ipc timestamp")?,
+        whole: whole_after(tokens, p + 11),
     };
     let robot_xy = [num(tokens, p + 3, "robot x")?, num(tokens, p + 4, "robot y")?];
     // Some writers leave the resolution at 0; the field of view then spreads the beams.
@@ -157,6 +173,7 @@ fn odom(tokens: &[&str]) -> Result<Pose, (ErrorKind, String)> {
         y: num(tokens, 2, "y")?,
         theta: num(tokens, 3, "theta")?,
         t_raw: num(tokens, 7, "ipc timestamp")?,
+        whole: whole_after(tokens, 7),
     })
 }
 
@@ -195,14 +212,13 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                 check.row();
                 let parsed = if too_long {
                     Err((ErrorKind::BadValue, format!("more than {MAX_TOKENS} values")))
-                } else if !l.terminated {
-                    // Cut in its timestamps or host name, a laser line still reads.
-                    Err((ErrorKind::Truncated, NO_LINE_END.into()))
                 } else if kind == "FLASER" {
                     flaser(&tokens)
                 } else {
                     robotlaser1(&tokens)
                 };
+                // Cut inside its ipc timestamp, a last line still reads, with the wrong time.
+                let parsed = parsed.and_then(|s| unless_cut(s.pose.whole, l.terminated).map(|()| s));
                 match parsed {
                     Ok(s) => {
                         capacity::check(name, l.number, scans_held + scans.len(), capacity::MAX_SCANS, "scans")?;
@@ -220,7 +236,7 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
                 }
             }
             "ODOM" if !too_long => {
-                let parsed = if l.terminated { odom(&tokens) } else { Err((ErrorKind::Truncated, NO_LINE_END.into())) };
+                let parsed = odom(&tokens).and_then(|p| unless_cut(p.whole, l.terminated).map(|()| p));
                 match parsed {
                     Ok(p) => {
                         capacity::check(
@@ -250,7 +266,8 @@ pub(crate) fn read(file: &InFile, asm: &mut Assembly) -> Result<(), FormatError>
     }
     let t0 = t0.unwrap_or(0.0);
     let node = asm.file_node(name, file.stem(), true)?;
-    if check.rows() == 0 {
+    // (A log whose one scan line was cut short is a laser log all the same.)
+    if check.rows() == 0 && !check.cut_short() {
         // A log of odometry only: the node still walks, it just sees nothing.
         let mut odo_check = RowCheck::new(name, "ODOM lines");
         for (e, terminated) in bad_odom {

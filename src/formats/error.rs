@@ -163,6 +163,12 @@ impl RowCheck {
         self.rows
     }
 
+    /// Whether the last line was skipped as cut short ([`RowCheck::skip_cut_short`], which
+    /// does not count it among the rows).
+    pub fn cut_short(&self) -> bool {
+        self.cut.is_some()
+    }
+
     /// The refusal, if more than [`MAX_BAD_FRACTION`] of the rows so far are bad: the first
     /// bad row's error, with the count added.
     pub fn too_many(&self) -> Option<FormatError> {

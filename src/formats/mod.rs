@@ -263,6 +263,7 @@ fn classify(files: Vec<InFile>, warnings: &mut Vec<String>) -> Result<Vec<(usize
         if let [(i, a), (j, b)] = pair
             && i == j
             && a.path == b.path
+            && (compressed_copy(&a.shown, &b.shown) || compressed_copy(&b.shown, &a.shown))
             && !IMPORTERS.get(*i).is_some_and(|imp| imp.unique())
         {
             return Err(FormatError::file(
@@ -300,6 +301,11 @@ fn classify(files: Vec<InFile>, warnings: &mut Vec<String>) -> Result<Vec<(usize
         ));
     }
     Ok(out)
+}
+
+/// Whether `x` is the name `y` with `.gz` added: the same file given again, compressed.
+fn compressed_copy(x: &str, y: &str) -> bool {
+    x.len() == y.len() + 3 && x.starts_with(y) && x.get(y.len()..).is_some_and(|e| e.eq_ignore_ascii_case(".gz"))
 }
 
 fn read_all(files: Vec<(usize, InFile)>, asm: &mut Assembly) -> Result<(), FormatError> {
@@ -436,7 +442,8 @@ fn read_files(name: String, classified: Vec<(usize, InFile)>, warnings: Vec<Stri
 /// The drill read, named after the files when it has no name of its own.
 fn assembled(mut asm: Assembly, name: String) -> Result<Loaded, FormatError> {
     if asm.drill.config.name.is_empty() {
-        asm.drill.config.name = name;
+        // As drill.json's name: a folder's name may hold what acts on a terminal too.
+        asm.drill.config.name = text::printable(&name);
     }
     asm.finish("drill")
 }

@@ -28,12 +28,24 @@ pub const SCANS_HEADER: [&str; 8] =
 pub const SCANS_HEADER_POSE: [&str; 10] =
     ["t", "node", "yaw_deg", "pitch_deg", "roll_deg", "angle_min_deg", "angle_step_deg", "ranges", "x", "y"];
 
+/// How a table's last line without a line end is taken.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum LastLine {
+    /// Read when it reads: cut anywhere, it lacks a column or a value (positions.csv, whose
+    /// last column is `indoor`).
+    ReadIfWhole,
+    /// Skipped, whether or not it reads: cut inside its last field it still reads, as a scan
+    /// that lost ranges or a range that lost digits, a reception without its receiver.
+    Skip,
+}
+
 /// Reads the header of a table and hands every data row (line number, fields) to `row`,
 /// which returns `Err` to skip the row, or an error of [`ErrorKind::TooLarge`] to refuse the
 /// file (a row past what a drill holds).
 fn each_row(
     file: &InFile,
     accepted: &[&[&str]],
+    last_line: LastLine,
     mut row: impl FnMut(usize, u64, &[&str]) -> Result<(), FormatError>,
     warnings: &mut Vec<String>,
 ) -> Result<(), FormatError> {
@@ -93,8 +105,7 @@ fn each_row(
                 (ErrorKind::BadValue, "wrong number of columns")
             };
             Err(FormatError::line(name, l.number, kind, format!("{why}: expected {columns} columns, found {found}")))
-        } else if !l.terminated {
-            // A last line without its line end is not taken, whether or not it reads.
+        } else if !l.terminated && last_line == LastLine::Skip {
             Err(FormatError::line(name, l.number, ErrorKind::Truncated, NO_LINE_END))
         } else {
             row(layout, l.number, &text::fields(t))
@@ -167,6 +178,7 @@ pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), Fo
     each_row(
         file,
         &accepted,
+        LastLine::ReadIfWhole,
         |layout, line, f| {
             let [t, node, a, b, indoor] = f else { return Ok(()) };
             let t_s = text::parse_f64(&name, line, "t", t)?;
@@ -230,6 +242,7 @@ pub(crate) fn read_beacons(file: &InFile, asm: &mut Assembly) -> Result<(), Form
     each_row(
         file,
         &[&BEACONS_HEADER],
+        LastLine::Skip,
         |_, line, f| {
             let [t, sender, seq, receiver] = f else { return Ok(()) };
             let t_ms = text::seconds_to_ms(&name, line, "t", t)?;
@@ -297,6 +310,7 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
     each_row(
         file,
         &[&SCANS_HEADER, &SCANS_HEADER_POSE],
+        LastLine::Skip,
         |_, line, f| {
             let (t, node, yaw, pitch, roll, amin, astep, ranges, pose) = match f {
                 [t, node, yaw, pitch, roll, amin, astep, ranges] => {

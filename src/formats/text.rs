@@ -46,7 +46,8 @@ pub(crate) fn lines(bytes: &[u8]) -> impl Iterator<Item = Line<'_>> {
             }
             None => {
                 rest = None;
-                (r, false)
+                // A CRLF file that lost only its last `\n` still ended its last line.
+                (r, r.ends_with(b"\r"))
             }
         };
         let line = line.strip_suffix(b"\r").unwrap_or(line);
@@ -190,6 +191,9 @@ mod tests {
         assert!(v[2].text.is_err());
         assert_eq!((v[3].number, v[3].terminated), (4, false));
         assert_eq!(lines(b"").count(), 0);
+        // A CRLF file that lost only its last `\n` ended its last line.
+        let v: Vec<Line> = lines(b"a\r\nb\r").collect();
+        assert_eq!((v[1].text, v[1].terminated), (Ok("b"), true));
     }
 
     #[test]

@@ -54,10 +54,21 @@ pub(crate) fn size_text(bytes: u64) -> String {
     }
 }
 
-/// `a\b/./c` → `a/b/c`; leading `/` and `./` dropped, and `..` too (a zip of `../drill.json`,
-/// …): paths here only name files, nothing is written to them.
+/// `a\b/./c` → `a/b/c`; leading `/` and `./` dropped, and `x/../` resolved, a `..` with
+/// nothing before it dropped (a zip of `../drill.json`, …): paths here only name files,
+/// nothing is written to them.
 pub(crate) fn clean_path(p: &str) -> String {
-    p.replace('\\', "/").split('/').filter(|c| !matches!(*c, "" | "." | "..")).collect::<Vec<_>>().join("/")
+    let mut parts: Vec<&str> = Vec::new();
+    for c in p.split(['/', '\\']) {
+        match c {
+            "" | "." => {}
+            ".." => {
+                parts.pop();
+            }
+            c => parts.push(c),
+        }
+    }
+    parts.join("/")
 }
 
 fn lower_ends_with(name: &str, suffix: &str) -> bool {
@@ -340,6 +351,9 @@ mod tests {
         strip_leading_folder(&mut v);
         assert_eq!((v[0].path.as_str(), v[1].path.as_str()), ("x.gpx", "y.nmea"));
         assert_eq!(clean_path("./a\\b//c"), "a/b/c");
+        // `..` goes back a folder, and past the first one it has nowhere to go.
+        assert_eq!(clean_path("x/../n01.gpx"), "n01.gpx");
+        assert_eq!(clean_path("../../d/drill.json"), "d/drill.json");
     }
 
     #[test]
