@@ -24,6 +24,15 @@ pub struct Bounds {
     pub max_y: f64,
 }
 
+/// `[min_x, min_y, max_x, max_y]`, as drill.json writes bounds, each number as a message
+/// shows it (`1e308`, not 309 digits).
+impl std::fmt::Display for Bounds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::num::Num;
+        write!(f, "[{}, {}, {}, {}]", Num(self.min_x), Num(self.min_y), Num(self.max_x), Num(self.max_y))
+    }
+}
+
 impl Bounds {
     pub fn width_m(&self) -> f64 {
         self.max_x - self.min_x
@@ -249,22 +258,25 @@ impl Drill {
         self.nodes.iter().position(|n| n.name == name).map(|i| i as NodeId)
     }
 
+    /// The name of node `id`, or `?` for an id the drill does not list.
+    pub fn node_name(&self, id: NodeId) -> &str {
+        self.nodes.get(usize::from(id)).map_or("?", |n| n.name.as_str())
+    }
+
     /// What ends the drill: its latest measurement, said for a person ("a position fix of n01
     /// at t = 1e9 s"), so that a drill too long to fuse names the row to look at.
     pub fn last_measurement(&self) -> Option<String> {
-        let named = |node: NodeId| self.nodes.get(usize::from(node)).map_or("?", |n| n.name.as_str());
         let f = self.fixes.last().map(|f| (f.t_s, "a position fix", f.node));
         let b = self.beacons.last().map(|b| (b.t_s(), "a beacon", b.sender));
         let s = self.scans.last().map(|s| (s.t_s, "a scan", s.node));
         let (t, what, node) = [f, b, s].into_iter().flatten().max_by(|x, y| x.0.total_cmp(&y.0))?;
-        Some(format!("{what} of {} at t = {} s", named(node), crate::num::Num(t)))
+        Some(format!("{what} of {} at t = {} s", self.node_name(node), crate::num::Num(t)))
     }
 
     /// The two positions farthest apart along the longer axis of the positions' extent, said
     /// for a person ("x from 0 m, a position fix of n01 at t = 0 s, to 6355508 m, a position fix
     /// of n05 at t = 12 s"): what to look at when that extent is too large a site.
     pub fn extent_ends(&self) -> Option<String> {
-        let named = |node: NodeId| self.nodes.get(usize::from(node)).map_or("?", |n| n.name.as_str());
         let fixes = self.fixes.iter().filter_map(|f| f.xy.map(|p| (p, "a position fix", f.node, f.t_s)));
         let scans = self.scans.iter().filter_map(|s| s.xy.map(|p| (p, "a scan", s.node, s.t_s)));
         let all: Vec<_> = fixes.chain(scans).filter(|(p, ..)| p[0].is_finite() && p[1].is_finite()).collect();
@@ -276,7 +288,13 @@ impl Drill {
         let (x, y) = (ends(0)?, ends(1)?);
         let (axis, (_, lo, hi)) = if x.0 >= y.0 { (0, x) } else { (1, y) };
         let say = |e: &([f64; 2], &str, NodeId, f64)| {
-            format!("{} m, {} of {} at t = {} s", crate::num::Num(e.0[axis]), e.1, named(e.2), crate::num::Num(e.3))
+            format!(
+                "{} m, {} of {} at t = {} s",
+                crate::num::Num(e.0[axis]),
+                e.1,
+                self.node_name(e.2),
+                crate::num::Num(e.3)
+            )
         };
         Some(format!("{} from {}, to {}", ["x", "y"][axis], say(lo), say(hi)))
     }

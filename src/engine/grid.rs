@@ -23,13 +23,7 @@ pub struct GridSpec {
 pub enum GridError {
     #[error("cell size must be a positive number of metres, got {}", Num(*.0))]
     BadCell(f64),
-    #[error(
-        "the site bounds [{}, {}, {}, {}] (min_x, min_y, max_x, max_y) are not finite or empty",
-        Num(.0.min_x),
-        Num(.0.min_y),
-        Num(.0.max_x),
-        Num(.0.max_y)
-    )]
+    #[error("the site bounds {0} (min_x, min_y, max_x, max_y) are not finite or empty")]
     BadBounds(Bounds),
     #[error(
         "a {:.0} m × {:.0} m site at {} m cells needs {} × {} cells, more than the {max} this build \

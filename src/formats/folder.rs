@@ -52,16 +52,12 @@ pub(crate) fn degrees_text_f32(rad: f32) -> String {
     exact_text(f64::from(rad).to_degrees(), |d| d.to_radians() as f32 == rad)
 }
 
-fn node_name(d: &Drill, id: u16) -> &str {
-    d.nodes.get(usize::from(id)).map_or("?", |n| n.name.as_str())
-}
-
 fn positions_csv(d: &Drill) -> Vec<u8> {
     let mut s = tables::POSITIONS_XY.join(",");
     s.push('\n');
     for f in &d.fixes {
         let (x, y) = f.xy.map_or((String::new(), String::new()), |[x, y]| (format!("{x}"), format!("{y}")));
-        let _ = writeln!(s, "{},{},{x},{y},{}", f.t_s, node_name(d, f.node), u8::from(f.indoor));
+        let _ = writeln!(s, "{},{},{x},{y},{}", f.t_s, d.node_name(f.node), u8::from(f.indoor));
     }
     s.into_bytes()
 }
@@ -70,9 +66,9 @@ fn beacons_csv(d: &Drill) -> Vec<u8> {
     let mut s = tables::BEACONS_HEADER.join(",");
     s.push('\n');
     for b in &d.beacons {
-        let receiver = b.receiver.map_or("", |r| node_name(d, r));
+        let receiver = b.receiver.map_or("", |r| d.node_name(r));
         let t = super::text::ms_to_seconds_text(b.t_ms);
-        let _ = writeln!(s, "{t},{},{},{receiver}", node_name(d, b.sender), b.seq);
+        let _ = writeln!(s, "{t},{},{},{receiver}", d.node_name(b.sender), b.seq);
     }
     s.into_bytes()
 }
@@ -82,7 +78,7 @@ fn scan_row(d: &Drill, s: &Scan, with_pose: bool, out: &mut String) {
         out,
         "{},{},{},{},{},{},{},",
         s.t_s,
-        node_name(d, s.node),
+        d.node_name(s.node),
         degrees_text(s.yaw_rad),
         degrees_text_f32(s.pitch_rad),
         degrees_text_f32(s.roll_rad),

@@ -354,13 +354,7 @@ pub(crate) fn validate_config(file: &str, c: &DrillConfig) -> Result<(), FormatE
             return Err(FormatError::file(
                 file,
                 ErrorKind::BadValue,
-                format!(
-                    "\"bounds\" [{}, {}, {}, {}] span more metres than a number holds",
-                    Num(b.min_x),
-                    Num(b.min_y),
-                    Num(b.max_x),
-                    Num(b.max_y)
-                ),
+                format!("\"bounds\" {b} span more metres than a number holds"),
             ));
         }
     }

@@ -258,24 +258,22 @@ fn classify(files: Vec<InFile>, warnings: &mut Vec<String>) -> Result<Vec<(usize
     }
     out.sort_by(|a, b| a.0.cmp(&b.0).then_with(|| a.1.path.cmp(&b.1.path)));
     for pair in out.windows(2) {
+        let [(i, a), (j, b)] = pair else { continue };
+        if i != j {
+            continue;
+        }
+        let unique = IMPORTERS.get(*i).is_some_and(|imp| imp.unique());
         // The same file twice, once compressed (truth.geojson and truth.geojson.gz), would be
         // read twice: its obstacles doubled, its fixes or scans refused as going back in time.
-        if let [(i, a), (j, b)] = pair
-            && i == j
-            && a.path == b.path
-            && (compressed_copy(&a.shown, &b.shown) || compressed_copy(&b.shown, &a.shown))
-            && !IMPORTERS.get(*i).is_some_and(|imp| imp.unique())
-        {
+        // (Of a kind a drill has one of, the refusal below says so.)
+        if !unique && a.path == b.path && (compressed_copy(&a.shown, &b.shown) || compressed_copy(&b.shown, &a.shown)) {
             return Err(FormatError::file(
                 &b.shown,
                 ErrorKind::Conflict,
                 format!("{} and {} are the same file, one of them compressed: a drill has it once", a.shown, b.shown),
             ));
         }
-        if let [(i, a), (j, b)] = pair
-            && i == j
-            && IMPORTERS.get(*i).is_some_and(|imp| imp.unique())
-        {
+        if unique {
             return Err(FormatError::file(
                 &b.shown,
                 ErrorKind::Conflict,
