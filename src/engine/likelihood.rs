@@ -20,7 +20,10 @@
 
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
-use super::raster::{CellWalk, cell_coords_with, for_each_crossed, pow2_reciprocal, walk_segment, well_inside};
+use super::raster::{
+    CellWalk, cell_coords_with, exit_point, for_each_crossed, for_each_crossed_to_edge, inside, pow2_reciprocal,
+    walk_segment, well_inside,
+};
 use super::window::{PositionLog, ScanPose};
 use crate::drill::Scan;
 use std::collections::HashMap;
@@ -256,7 +259,32 @@ impl Labeler {
                 }
                 continue;
             }
-            // A beam that leaves the grid: walked and clipped to it.
+            if origin_inside && b[0].is_finite() && b[1].is_finite() {
+                // A beam that leaves the grid, or ends within rounding of its edges: the same
+                // cells up to where it leaves (the walk's, clipped to the grid), with no surface
+                // where that lies outside.
+                let leaves = !inside(&grid, b);
+                let p = if leaves { exit_point(&grid, origin, b) } else { b };
+                if !hit.is_finite() {
+                    for_each_crossed_to_edge(&grid, origin, p, true, |cell| movable[cell] = 1);
+                } else if cut {
+                    for_each_crossed_to_edge(&grid, origin, p, leaves, |cell| movable[cell] = 1);
+                    if !leaves {
+                        obstacle[grid.index(b[0] as usize, b[1] as usize)] = 1;
+                    }
+                } else {
+                    let h = cell_coords_with(&grid, inv, [xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
+                    if inside(&grid, h) {
+                        for_each_crossed_to_edge(&grid, origin, h, false, |cell| movable[cell] = 1);
+                        for_each_crossed_to_edge(&grid, h, p, true, |cell| obstacle[cell] = 1);
+                    } else {
+                        for_each_crossed_to_edge(&grid, origin, p, true, |cell| movable[cell] = 1);
+                    }
+                }
+                continue;
+            }
+            // A scanner outside the grid (or within rounding of its edges): walked and clipped.
+            // (A beam whose end is not a number crosses nothing.)
             let walk = CellWalk::new(&grid, origin, b);
             // Movable: the cells the beam leaves before its surface, exit ≤ hit. A beam whose
             // walk ends at its surface (cut there, or a surface at R_L) leaves the cell it ends
@@ -434,17 +462,26 @@ pub(crate) mod tests {
     #[test]
     fn a_beam_cut_at_its_surface_makes_the_cell_it_ends_in_the_obstacle() {
         // The occupancy-grid rule: the cells before the hit are free and the hit's cell is
-        // occupied. Beams inside the grid at any angle (labelled by columns), and every other
-        // one from a scanner outside it (labelled by the clipped walk, whose last exit comes
-        // out at or below the range about half the time).
+        // occupied. Beams inside the grid at any angle (labelled by columns); one in three from
+        // a scanner outside it (labelled by the clipped walk, whose last exit comes out at or
+        // below the range about half the time); one in three from anywhere on the grid, so that
+        // some leave it, and half of those end within rounding of its east edge.
         let grid = BEAM_GRID;
         let mut rng = Rng::new(17);
         let mut exits_at_or_below = 0;
-        for i in 0..20_000 {
-            let outside = i % 2 == 1;
-            let (xy, yaw) =
-                if outside { west_of_grid(&mut rng) } else { (beam_origin(&mut rng), rng.range(-3.2, 3.2)) };
+        for i in 0..30_000 {
+            let outside = i % 3 == 1;
             let range = rng.range(0.05, 9.9) as f32;
+            let (xy, yaw) = match i % 6 {
+                1 | 4 => west_of_grid(&mut rng),
+                2 => ([rng.range(-29.9, 29.9), rng.range(-19.9, 19.9)], rng.range(-3.2, 3.2)),
+                5 => {
+                    let yaw = rng.range(-1.2, 1.2);
+                    let east = grid.min_x + grid.width as f64 * grid.cell_m - 4e-7;
+                    ([east - libm::cos(yaw) * f64::from(range), rng.range(-9.0, 9.0)], yaw)
+                }
+                _ => (beam_origin(&mut rng), rng.range(-3.2, 3.2)),
+            };
             let (movable, obstacle, walked) = one_beam(grid, xy, yaw, range, false);
             let r = f64::from(range);
             let hit_cell = grid.index_at([xy[0] + libm::cos(yaw) * r, xy[1] + libm::sin(yaw) * r]);

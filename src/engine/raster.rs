@@ -228,6 +228,34 @@ pub fn well_inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
         && v <= grid.height as f64 - MARGIN_CELLS
 }
 
+/// Whether a point in cell coordinates lies in the grid (in one of its cells, the cell's lower
+/// sides included).
+#[inline]
+pub fn inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
+    let [u, v] = uv;
+    u >= 0.0 && v >= 0.0 && u < grid.width as f64 && v < grid.height as f64
+}
+
+/// Where the segment a→b, from a point [`inside`] the grid, leaves it (Liang–Barsky), in cell
+/// coordinates, kept in the grid: b itself when it lies inside, and otherwise the point on the
+/// edge it crosses, below the upper edges by an ulp, so that it lies in the last cell the
+/// segment crosses. For [`for_each_crossed_to_edge`], which takes the cells up to there.
+#[inline]
+pub fn exit_point(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    let dims = [grid.width as f64, grid.height as f64];
+    let mut t1 = 1.0f64;
+    for k in 0..2 {
+        let d = b[k] - a[k];
+        if d > 0.0 {
+            t1 = t1.min((dims[k] - a[k]) / d);
+        } else if d < 0.0 {
+            t1 = t1.min(-a[k] / d);
+        }
+    }
+    let keep = |k: usize| (a[k] + (b[k] - a[k]) * t1).clamp(0.0, dims[k].next_down());
+    [keep(0), keep(1)]
+}
+
 /// Calls `f` with every cell the segment a→b passes through, for a segment whose ends (in
 /// cell coordinates) are [`well_inside`] the grid; `to_end: false` leaves out the cell that
 /// holds b. These are the cells of [`CellWalk`] as a set: not in the order along the segment,
@@ -242,9 +270,33 @@ pub fn well_inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
 /// unpredictable one, for callers that want sets and draw segments by the million (the scan
 /// labels).
 #[inline]
-pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mut f: impl FnMut(usize)) {
+pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, f: impl FnMut(usize)) {
     debug_assert!(a.iter().chain(&b).all(|c| *c >= MARGIN_CELLS), "{a:?} → {b:?} is not inside the grid");
+    crossed::<false>(width, i64::MAX, a, b, to_end, f);
+}
+
+/// [`for_each_crossed`] for a segment whose ends are only [`inside`] the grid, such as a beam
+/// cut at the edge by [`exit_point`]: the same cells, with every row kept in the grid, where
+/// rounding at an end on the upper edge could take it one past.
+#[inline]
+pub fn for_each_crossed_to_edge(grid: &GridSpec, a: [f64; 2], b: [f64; 2], to_end: bool, f: impl FnMut(usize)) {
+    debug_assert!(inside(grid, a) && inside(grid, b), "{a:?} → {b:?} is not inside the grid");
+    let rows = if (b[0] - a[0]).abs() >= (b[1] - a[1]).abs() { grid.height } else { grid.width };
+    crossed::<true>(grid.width, rows as i64 - 1, a, b, to_end, f);
+}
+
+/// The column steps of [`for_each_crossed`]; with `KEEP`, each row no higher than `last_row`.
+#[inline(always)]
+fn crossed<const KEEP: bool>(
+    width: usize,
+    last_row: i64,
+    a: [f64; 2],
+    b: [f64; 2],
+    to_end: bool,
+    mut f: impl FnMut(usize),
+) {
     let w = width as i64;
+    let keep = |row: i64| if KEEP { row.min(last_row) } else { row };
     // (major, minor) coordinates and their strides in the cell index. Both ends are positive,
     // so truncation is the floor.
     let (ma, na, mb, nb, sm, sn) = if (b[0] - a[0]).abs() >= (b[1] - a[1]).abs() {
@@ -265,7 +317,7 @@ pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mu
     // The column's part of the cell index, c·sm.
     let mut column = c0 * sm;
     for _ in 0..(c1 - c0).abs() {
-        let row_out = (na + (side - ma) * slope) as i64;
+        let row_out = keep((na + (side - ma) * slope) as i64);
         f((column + row_in * sn) as usize);
         f((column + row_out * sn) as usize);
         row_in = row_out;
@@ -450,6 +502,42 @@ mod tests {
                     want.sort_unstable();
                     assert_eq!(got, want, "{a:?} → {b:?} at {cell_m} m, to the end: {to_end}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_cells_up_to_the_edge_are_the_clipped_walks() {
+        // Segments from inside the grid to anywhere beyond it (or onto its edges), at cell
+        // sides that are and are not powers of two: the cells up to where they leave are those
+        // the walk visits, and the point where they leave lies in the last of them.
+        let mut rng = crate::rng::Rng::new(7);
+        for cell_m in [1.0, 0.5, 0.3] {
+            let g = GridSpec { min_x: -3.7, min_y: 2.1, cell_m, width: 37, height: 23 };
+            let (w, h) = (37.0 * cell_m, 23.0 * cell_m);
+            for i in 0..20_000 {
+                let a = [g.min_x + rng.range(0.001 * w, 0.999 * w), g.min_y + rng.range(0.001 * h, 0.999 * h)];
+                let mut b = [g.min_x + rng.range(-0.5 * w, 1.5 * w), g.min_y + rng.range(-0.5 * h, 1.5 * h)];
+                let k = rng.below(2);
+                match i % 4 {
+                    // Onto the lower or the upper edge of one axis.
+                    1 => b[k] = if rng.below(2) == 0 { [g.min_x, g.min_y][k] } else { [g.min_x + w, g.min_y + h][k] },
+                    // Along a row or a column.
+                    2 => b[k] = a[k],
+                    _ => {}
+                }
+                let (ua, ub) = (cell_coords(&g, a), cell_coords(&g, b));
+                let walked: Vec<usize> = CellWalk::new(&g, ua, ub).map(|(c, _, _)| c).collect();
+                let p = exit_point(&g, ua, ub);
+                assert!(inside(&g, p), "{a:?} → {b:?} leaves at {p:?}, outside the grid");
+                assert_eq!(walked.last(), Some(&g.index(p[0] as usize, p[1] as usize)), "{a:?} → {b:?} at {cell_m} m");
+                let mut got = Vec::new();
+                for_each_crossed_to_edge(&g, ua, p, true, |c| got.push(c));
+                got.sort_unstable();
+                got.dedup();
+                let mut want = walked.clone();
+                want.sort_unstable();
+                assert_eq!(got, want, "{a:?} → {b:?} at {cell_m} m");
             }
         }
     }
