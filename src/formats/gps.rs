@@ -226,7 +226,19 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
         capacity::check(name, s.line, held + geo.len(), capacity::MAX_FIXES, "position fixes")?;
         geo.push(GeoFix::gps(name, node, unix_s, lat, lon));
     }
+    let rows = check.rows();
     check.finish(&mut asm.warnings)?;
+    if geo.is_empty() {
+        // A receiver that searched the whole log has no position to map: refused, as a GPX
+        // track without points is.
+        return Err(FormatError::file(
+            name,
+            ErrorKind::Missing,
+            format!(
+                "no GPS fix to use in its {rows} GGA/RMC sentences ({without_fix} report no fix): expected NMEA 0183 position fixes"
+            ),
+        ));
+    }
     if without_fix > 0 {
         asm.warnings
             .push(format!("{name}: skipped {without_fix} sentences that report no GPS fix (a receiver still searching, or dead reckoning)"));
@@ -340,6 +352,23 @@ mod tests {
             "{:?}",
             l.warnings
         );
+    }
+
+    #[test]
+    fn a_log_of_searching_alone_is_refused() {
+        // Nine sentences, none with a fix: no position to map, said as for a GPX track without
+        // points, instead of an empty drill.
+        let text = (0..3)
+            .map(|_| {
+                nmea("GPRMC,,V,,,,,,,,,,N") + &nmea("GPGGA,,,,,,0,00,99.99,,,,,,") + &nmea("GPGGA,115959,,,,,,,,,,,,,")
+            })
+            .collect::<String>();
+        let e = load(&text).unwrap_err();
+        assert_eq!(e.file, "n01.nmea");
+        assert!(e.message.contains("no GPS fix to use in its 9 GGA/RMC sentences (9 report no fix)"), "{}", e.message);
+        // Dead reckoning alone is no GPS fix either.
+        let e = load(&nmea("GPRMC,120004.00,A,4807.038,N,01131.004,E,0.0,0.0,150324,,,E")).unwrap_err();
+        assert!(e.message.contains("(1 report no fix)"), "{}", e.message);
     }
 
     #[test]

@@ -211,12 +211,11 @@ pub(crate) fn read(file: &str, bytes: &[u8]) -> Result<Manifest, FormatError> {
         ));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        FormatError::new(
-            file,
-            super::error::At::Byte(e.valid_up_to() as u64),
-            ErrorKind::Corrupt,
-            "not UTF-8 text: expected JSON",
-        )
+        // Named by line and column, as serde_json's errors are (the column in bytes).
+        let before = &bytes[..e.valid_up_to()];
+        let line = before.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
+        let column = before.len() - before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1) + 1;
+        FormatError::line(file, line, ErrorKind::Corrupt, format!("not UTF-8 text (column {column}): expected JSON"))
     })?;
     let value: Value = serde_json::from_str(text).map_err(|e| json_error(file, &e))?;
     if !value.is_object() {
@@ -484,6 +483,10 @@ mod tests {
             .unwrap_err();
         assert_eq!(e.kind, ErrorKind::BadValue);
         assert!(e.to_string().starts_with("drill.json line 2: invalid type: string \"abc\""), "{e}");
+        // A byte that is not UTF-8 (Latin-1 "é" in a name), by its line and column.
+        let e = read("drill.json", b"{\"format\": \"rescuemap-drill/1\",\n \"name\": \"Caf\xe9\",\n \"nodes\": []}")
+            .unwrap_err();
+        assert_eq!(e.to_string(), "drill.json line 2: not UTF-8 text (column 14): expected JSON");
         // Five numbers where bounds take four: said as such, not as serde's "trailing characters".
         let e = read(
             "drill.json",
