@@ -377,7 +377,7 @@ fn random_bytes() -> Vec<u8> {
 #[test]
 fn random_bytes_are_refused_without_a_panic() {
     let r = random_bytes();
-    assert_error(load(vec![f("drill.json", &r)]), ErrorKind::Corrupt, "drill.json byte ");
+    assert_error(load(vec![f("drill.json", &r)]), ErrorKind::Corrupt, "drill.json line ");
     let e = load(vec![f("drill.json", MANIFEST), f("positions.csv", &r)]).unwrap_err();
     assert!(
         matches!(e.kind, ErrorKind::Header | ErrorKind::Corrupt) && e.to_string().starts_with("positions.csv line 1:"),

@@ -262,7 +262,8 @@ impl Labeler {
             if origin_inside && b[0].is_finite() && b[1].is_finite() {
                 // A beam that leaves the grid, or ends within rounding of its edges: the same
                 // cells up to where it leaves (the walk's, clipped to the grid), with no surface
-                // where that lies outside.
+                // where that lies outside (a surface exactly on an upper edge is outside: the
+                // walk made its cell the obstacle or not by rounding).
                 let leaves = !inside(&grid, b);
                 let p = if leaves { exit_point(&grid, origin, b) } else { b };
                 if !hit.is_finite() {

@@ -239,7 +239,9 @@ pub fn inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
 /// Where the segment a→b, from a point [`inside`] the grid, leaves it (Liang–Barsky), in cell
 /// coordinates, kept in the grid: b itself when it lies inside, and otherwise the point on the
 /// edge it crosses, below the upper edges by an ulp, so that it lies in the last cell the
-/// segment crosses. For [`for_each_crossed_to_edge`], which takes the cells up to there.
+/// segment crosses (up to the rounding at a cell corner that [`for_each_crossed`] has too).
+/// An end exactly on an upper edge is outside the grid, whose cells hold their lower sides
+/// only. For [`for_each_crossed_to_edge`], which takes the cells up to there.
 #[inline]
 pub fn exit_point(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     let dims = [grid.width as f64, grid.height as f64];
@@ -252,7 +254,7 @@ pub fn exit_point(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
             t1 = t1.min(-a[k] / d);
         }
     }
-    let keep = |k: usize| (a[k] + (b[k] - a[k]) * t1).clamp(0.0, dims[k].next_down());
+    let keep = |k: usize| if t1 == 1.0 { b[k] } else { a[k] + (b[k] - a[k]) * t1 }.clamp(0.0, dims[k].next_down());
     [keep(0), keep(1)]
 }
 
@@ -276,8 +278,11 @@ pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, f:
 }
 
 /// [`for_each_crossed`] for a segment whose ends are only [`inside`] the grid, such as a beam
-/// cut at the edge by [`exit_point`]: the same cells, with every row kept in the grid, where
-/// rounding at an end on the upper edge could take it one past.
+/// cut at the edge by [`exit_point`]: the same cells, with every row kept below the grid's
+/// upper edge. That is a guard: an end an ulp inside that edge leaves the rows between no room
+/// to round past it in any case tried (two million segments onto the top edge at a column
+/// side, the tightest case), but a row one past would label a cell of another row, or index
+/// past the grid and panic, and the ends come from users' logs.
 #[inline]
 pub fn for_each_crossed_to_edge(grid: &GridSpec, a: [f64; 2], b: [f64; 2], to_end: bool, f: impl FnMut(usize)) {
     debug_assert!(inside(grid, a) && inside(grid, b), "{a:?} → {b:?} is not inside the grid");
@@ -297,8 +302,9 @@ fn crossed<const KEEP: bool>(
 ) {
     let w = width as i64;
     let keep = |row: i64| if KEEP { row.min(last_row) } else { row };
-    // (major, minor) coordinates and their strides in the cell index. Both ends are positive,
-    // so truncation is the floor.
+    // (major, minor) coordinates and their strides in the cell index. Both ends are at or above
+    // 0, where truncation is the floor; a row between them that rounding puts a hair below 0
+    // truncates to 0, its cell.
     let (ma, na, mb, nb, sm, sn) = if (b[0] - a[0]).abs() >= (b[1] - a[1]).abs() {
         (a[0], a[1], b[0], b[1], 1, w)
     } else {
@@ -531,14 +537,67 @@ mod tests {
                 let p = exit_point(&g, ua, ub);
                 assert!(inside(&g, p), "{a:?} → {b:?} leaves at {p:?}, outside the grid");
                 assert_eq!(walked.last(), Some(&g.index(p[0] as usize, p[1] as usize)), "{a:?} → {b:?} at {cell_m} m");
+                assert_crossed_are_walked(&g, ua, p, &walked, &format!("{a:?} → {b:?} at {cell_m} m"));
+            }
+        }
+        // Ends exactly on each of the four edges, on a grid whose cell coordinates are metres.
+        let g = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 37, height: 23 };
+        for i in 0..30_000 {
+            let mut a = [rng.range(0.01, 36.99), rng.range(0.01, 22.99)];
+            let b = match i % 6 {
+                0 => [0.0, rng.range(0.0, 23.0)],
+                1 => [37.0, rng.range(0.0, 23.0)],
+                2 => [rng.range(0.0, 37.0), 0.0],
+                3 => [rng.range(0.0, 37.0), 23.0],
+                // Onto the top edge at a column side, along x, and onto the east edge at a row
+                // side, along y: the last row or column computed before the end is the edge
+                // itself, up to rounding, which must not take it out of the grid.
+                4 => {
+                    a = [rng.range(0.01, 5.0), rng.range(15.0, 22.99)];
+                    [(30 + rng.below(7)) as f64, 23.0]
+                }
+                _ => {
+                    a = [rng.range(29.0, 36.99), rng.range(0.01, 3.0)];
+                    [37.0, (15 + rng.below(8)) as f64]
+                }
+            };
+            let walked: Vec<usize> = CellWalk::new(&g, a, b).map(|(c, _, _)| c).collect();
+            let p = exit_point(&g, a, b);
+            assert!(inside(&g, p), "{a:?} → {b:?} leaves at {p:?}, outside the grid");
+            let p_cell = g.index(p[0] as usize, p[1] as usize);
+            if i % 6 >= 4 {
+                // Those ends are cell corners: the cells also take the one that holds the end,
+                // which the segment only touches there (as with any end on a cell side), and
+                // none outside the grid.
                 let mut got = Vec::new();
-                for_each_crossed_to_edge(&g, ua, p, true, |c| got.push(c));
+                for_each_crossed_to_edge(&g, a, p, true, |c| got.push(c));
                 got.sort_unstable();
                 got.dedup();
-                let mut want = walked.clone();
+                let mut want = [walked.as_slice(), &[p_cell]].concat();
                 want.sort_unstable();
-                assert_eq!(got, want, "{a:?} → {b:?} at {cell_m} m");
+                want.dedup();
+                assert_eq!(got, want, "{a:?} → {b:?}");
+                continue;
             }
+            assert_eq!(walked.last(), Some(&p_cell), "{a:?} → {b:?}");
+            assert_crossed_are_walked(&g, a, p, &walked, &format!("{a:?} → {b:?}"));
+        }
+    }
+
+    /// The cells up to the edge from `a` to `p`, with and without the cell that holds p, are
+    /// the walk's as a set (which ends in that cell).
+    fn assert_crossed_are_walked(g: &GridSpec, a: [f64; 2], p: [f64; 2], walked: &[usize], case: &str) {
+        for to_end in [true, false] {
+            let mut got = Vec::new();
+            for_each_crossed_to_edge(g, a, p, to_end, |c| got.push(c));
+            got.sort_unstable();
+            got.dedup();
+            let mut want = walked.to_vec();
+            if !to_end {
+                want.pop();
+            }
+            want.sort_unstable();
+            assert_eq!(got, want, "{case}, to the end: {to_end}");
         }
     }
 

@@ -229,17 +229,13 @@ pub(crate) fn read_nmea(file: &InFile, asm: &mut Assembly) -> Result<(), FormatE
     let rows = check.rows();
     check.finish(&mut asm.warnings)?;
     if geo.is_empty() {
-        // A receiver that searched the whole log has no position to map: refused, as a GPX
-        // track without points is.
-        return Err(FormatError::file(
-            name,
-            ErrorKind::Missing,
-            format!(
-                "no GPS fix to use in its {rows} GGA/RMC sentences ({without_fix} report no fix): expected NMEA 0183 position fixes"
-            ),
+        // A receiver that searched the whole log (a responder indoors throughout): said, but
+        // not refused, so that one logger without a fix does not keep the rest of a drill from
+        // opening.
+        asm.warnings.push(format!(
+            "{name}: none of its {rows} GGA/RMC sentences gives a GPS fix to use ({without_fix} report no fix: a receiver still searching, or dead reckoning); the log adds no position"
         ));
-    }
-    if without_fix > 0 {
+    } else if without_fix > 0 {
         asm.warnings
             .push(format!("{name}: skipped {without_fix} sentences that report no GPS fix (a receiver still searching, or dead reckoning)"));
     }
@@ -355,20 +351,21 @@ mod tests {
     }
 
     #[test]
-    fn a_log_of_searching_alone_is_refused() {
-        // Nine sentences, none with a fix: no position to map, said as for a GPX track without
-        // points, instead of an empty drill.
+    fn a_log_of_searching_alone_adds_no_position_and_says_so() {
+        // Nine sentences, none with a fix: the log loads (one logger without a fix must not keep
+        // a drill from opening) and one warning says it adds no position.
         let text = (0..3)
             .map(|_| {
                 nmea("GPRMC,,V,,,,,,,,,,N") + &nmea("GPGGA,,,,,,0,00,99.99,,,,,,") + &nmea("GPGGA,115959,,,,,,,,,,,,,")
             })
             .collect::<String>();
-        let e = load(&text).unwrap_err();
-        assert_eq!(e.file, "n01.nmea");
-        assert!(e.message.contains("no GPS fix to use in its 9 GGA/RMC sentences (9 report no fix)"), "{}", e.message);
+        let l = load(&text).unwrap();
+        assert!(l.drill.fixes.is_empty());
+        let said = "n01.nmea: none of its 9 GGA/RMC sentences gives a GPS fix to use (9 report no fix";
+        assert!(l.warnings.iter().any(|w| w.starts_with(said)), "{:?}", l.warnings);
         // Dead reckoning alone is no GPS fix either.
-        let e = load(&nmea("GPRMC,120004.00,A,4807.038,N,01131.004,E,0.0,0.0,150324,,,E")).unwrap_err();
-        assert!(e.message.contains("(1 report no fix)"), "{}", e.message);
+        let l = load(&nmea("GPRMC,120004.00,A,4807.038,N,01131.004,E,0.0,0.0,150324,,,E")).unwrap();
+        assert!(l.warnings.iter().any(|w| w.contains("none of its 1 GGA/RMC sentences")), "{:?}", l.warnings);
     }
 
     #[test]
