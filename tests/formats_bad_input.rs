@@ -102,10 +102,12 @@ fn time_going_backwards_names_both_lines() {
 
 #[test]
 fn extreme_values_are_quoted_short() {
-    // Plain digits would make 1e300 three hundred characters of a message.
+    // Plain digits would make 1e300 three hundred characters of a message. Such a time is a
+    // bad row of its own: the good rows after it are kept, not refused as going back in time.
     let l = with_manifest("positions.csv", &positions_with(&[(18, "1e300,n01,1,2,0")])).unwrap();
     let w = l.warnings.join("\n");
-    assert!(w.contains("line 20: time goes backwards for node \"n01\": t = 18 s after t = 1e300 s on line 18"), "{w}");
+    assert!(w.contains("line 18: column \"t\": 1e300 s is outside any drill"), "{w}");
+    assert!(!w.contains("goes backwards"), "{w}");
     let manifest = MANIFEST.replace("\"start\"", "\"radio_range_m\": -1e308, \"start\"");
     let e = assert_error(load(vec![f("drill.json", manifest)]), ErrorKind::BadValue, "drill.json");
     assert!(e.message.ends_with("\"radio_range_m\" is -1e308: expected a number above 0"), "{e}");

@@ -181,7 +181,7 @@ pub(crate) fn read_positions(file: &InFile, asm: &mut Assembly) -> Result<(), Fo
         LastLine::ReadIfWhole,
         |layout, line, f| {
             let [t, node, a, b, indoor] = f else { return Ok(()) };
-            let t_s = text::parse_f64(&name, line, "t", t)?;
+            let t_s = text::parse_time_s(&name, line, "t", t)?;
             let id = asm.row_node(&index, &name, line, "node", node)?;
             let indoor = indoor_flag(&name, line, indoor)?;
             let (ca, cb) = if layout == 0 { ("x", "y") } else { ("lat", "lon") };
@@ -337,7 +337,7 @@ pub(crate) fn read_scans(file: &InFile, asm: &mut Assembly) -> Result<(), Format
                 }
             };
             capacity::check(&name, line, held + scans.len(), capacity::MAX_SCANS, "scans")?;
-            let t_s = text::parse_f64(&name, line, "t", t)?;
+            let t_s = text::parse_time_s(&name, line, "t", t)?;
             let id = asm.row_node(&index, &name, line, "node", node)?;
             let deg = |col: &str, v: &str| text::parse_f64(&name, line, col, v);
             // A tilt in degrees: one turn either way at most (10⁴¹° is no tilt, and would not

@@ -153,13 +153,14 @@ pub(crate) fn parse_u32(file: &str, line: u64, column: &str, found: &str) -> Res
     })
 }
 
-/// Seconds since the drill start as integer milliseconds (the unit of beacon events).
-pub(crate) fn seconds_to_ms(file: &str, line: u64, column: &str, found: &str) -> Result<i64, FormatError> {
-    // ±2^53 ms is about 285 000 years: anything beyond is a damaged value, not a drill.
+/// A time in seconds since the drill start, as the tables give it: beyond ±2^53 ms (about
+/// 285 000 years, what a beacon event's integer milliseconds hold) it is a damaged value, not
+/// a drill, and a bad row. (Kept, one such time would make every good row after it go back in
+/// time.)
+pub(crate) fn parse_time_s(file: &str, line: u64, column: &str, found: &str) -> Result<f64, FormatError> {
     const MAX_MS: f64 = 9_007_199_254_740_992.0;
     let t_s = parse_f64(file, line, column, found)?;
-    let ms = (t_s * 1000.0).round();
-    if ms.abs() > MAX_MS {
+    if (t_s * 1000.0).round().abs() > MAX_MS {
         return Err(FormatError::line(
             file,
             line,
@@ -167,7 +168,12 @@ pub(crate) fn seconds_to_ms(file: &str, line: u64, column: &str, found: &str) ->
             format!("column \"{column}\": {} s is outside any drill", excerpt(found)),
         ));
     }
-    Ok(ms as i64)
+    Ok(t_s)
+}
+
+/// Seconds since the drill start as integer milliseconds (the unit of beacon events).
+pub(crate) fn seconds_to_ms(file: &str, line: u64, column: &str, found: &str) -> Result<i64, FormatError> {
+    Ok((parse_time_s(file, line, column, found)? * 1000.0).round() as i64)
 }
 
 /// `t_ms` written back as seconds with exactly three decimals, so that it reads back exactly.
