@@ -562,6 +562,16 @@ fn damage_is_caught_on_its_line_before_it_costs_memory() {
         "n01.log line 2:",
     );
     assert!(e.message.contains("too far from the log's first"), "{e}");
+    // A finite timestamp beyond any drill among 20 good lines is one bad line: the good lines
+    // after it are kept, not refused as going back in time.
+    let lines: String = (0..21).map(|i| if i == 5 { flaser("1e300") } else { flaser(&format!("{}", 1 + i)) }).collect();
+    let l = load(vec![f("n01.log", lines)]).unwrap();
+    assert_eq!(l.drill.scans.len(), 20);
+    let w = l.warnings.join("\n");
+    assert!(
+        w.contains("line 6: ipc timestamp 1e300 is too far from the log's first") && !w.contains("backwards"),
+        "{w}"
+    );
 
     // A log's node comes from its file name: a name that is no node id is refused by the file.
     let e = assert_error(load(vec![f("my robot.log", flaser("1"))]), ErrorKind::BadValue, "my robot.log:");

@@ -131,10 +131,11 @@ pub fn fuse(
 ) -> Result<()> {
     let prefix = map_prefix(prefix)?;
     let drill = load(drill_path)?;
-    // A drill.json alone, or logs without a position (their warnings above say why): an
-    // empty map would look like a site of nothing but obstacles.
-    if drill.fixes.is_empty() && drill.scans.is_empty() {
-        bail!("nothing to map: {} holds no position fix and no laser scan", drill_path.display());
+    // A drill.json alone, rows of "no fix" only, scans without a pose, or logs without a
+    // position (their warnings above say why): an empty map would look like a site of nothing
+    // but obstacles.
+    if !drill.fixes.iter().any(|f| f.xy.is_some()) && !drill.scans.iter().any(|s| s.xy.is_some()) {
+        bail!("nothing to map: {} holds no position, neither a fix nor a scan's own pose", drill_path.display());
     }
     let mut config = EngineConfig::for_drill(&drill, method)?;
     config.seed = seed;

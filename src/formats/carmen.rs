@@ -315,7 +315,9 @@ fn keep_in_order<T>(
     let mut kept = Vec::with_capacity(items.len());
     for (line, item) in items {
         let t = t_of(&item);
-        if !(t - t0).is_finite() {
+        // (Also a bad row when finite but beyond any drill, as a table's time is: kept, one such
+        // time would make every good line after it go back in time.)
+        if !super::text::within_any_drill(t - t0) {
             check.skip(FormatError::line(
                 name,
                 line,

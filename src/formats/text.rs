@@ -153,14 +153,20 @@ pub(crate) fn parse_u32(file: &str, line: u64, column: &str, found: &str) -> Res
     })
 }
 
+/// Whether `t_s` seconds (from a drill's start, or a log's first time) could be a drill's: within
+/// ±2^53 ms, about 285 000 years, what a beacon event's integer milliseconds hold.
+pub(crate) fn within_any_drill(t_s: f64) -> bool {
+    const MAX_MS: f64 = 9_007_199_254_740_992.0;
+    (t_s * 1000.0).round().abs() <= MAX_MS
+}
+
 /// A time in seconds since the drill start, as the tables give it: beyond ±2^53 ms (about
 /// 285 000 years, what a beacon event's integer milliseconds hold) it is a damaged value, not
 /// a drill, and a bad row. (Kept, one such time would make every good row after it go back in
 /// time.)
 pub(crate) fn parse_time_s(file: &str, line: u64, column: &str, found: &str) -> Result<f64, FormatError> {
-    const MAX_MS: f64 = 9_007_199_254_740_992.0;
     let t_s = parse_f64(file, line, column, found)?;
-    if (t_s * 1000.0).round().abs() > MAX_MS {
+    if !within_any_drill(t_s) {
         return Err(FormatError::line(
             file,
             line,
