@@ -307,6 +307,12 @@ impl Drill {
         f.max(b).max(s)
     }
 
+    /// Every position the drill holds: its fixes' and its scans' own poses (a "no fix" row and
+    /// a scan placed by its node's fixes hold none).
+    pub fn positions(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        self.fixes.iter().filter_map(|f| f.xy).chain(self.scans.iter().filter_map(|s| s.xy))
+    }
+
     /// The configured bounds, or the extent of the positions plus a margin of R_L + 3σ_g. The
     /// truth does not move them (the map is of what the team logged, and the score of the
     /// cells in it); only a drill without a position takes the truth's extent.
@@ -315,7 +321,7 @@ impl Drill {
             return b;
         }
         let margin = self.config.lrs_max_range_m + 3.0 * self.config.gps_sigma_m;
-        let pts = self.fixes.iter().filter_map(|f| f.xy).chain(self.scans.iter().filter_map(|s| s.xy));
+        let pts = self.positions();
         let truth_pts = self.truth.iter().flat_map(|t| {
             t.obstacles.iter().flat_map(|p| p.exterior.iter().copied()).chain(t.paths.iter().flatten().copied())
         });

@@ -134,7 +134,7 @@ pub fn fuse(
     // A drill.json alone, rows of "no fix" only, scans without a pose, or logs without a
     // position (their warnings above say why): an empty map would look like a site of nothing
     // but obstacles.
-    if !drill.fixes.iter().any(|f| f.xy.is_some()) && !drill.scans.iter().any(|s| s.xy.is_some()) {
+    if drill.positions().next().is_none() {
         bail!("nothing to map: {} holds no position, neither a fix nor a scan's own pose", drill_path.display());
     }
     let mut config = EngineConfig::for_drill(&drill, method)?;
