@@ -141,6 +141,7 @@ mod tests {
             after,
             weights: WeightSet::default(),
             indoor_weights: IndoorWeightSet::default(),
+            shrinkage: None,
         }
     }
 

@@ -51,14 +51,40 @@ struct CellTerms<'a> {
     layers: [&'a [f32]; 6],
     w: [f32; 4],
     wi: [f32; 2],
+    shrink: Option<Shrinkage>,
+}
+
+/// Each cell's weights drawn toward the prior's centre where its position+LRS evidence is
+/// thin (`fusion.shrink_n0`, off by default; docs/engine.md, "The first 200 seconds"): with n
+/// the cell's H_p:o and H_p:m weighted by the prior's weights, M = λ·M_w + (1 − λ)·M_prior,
+/// λ = n / (n + n0), and the same indoors with the indoor pair. The filter fits its weights
+/// where the LRS sees surfaces; a cell the team has barely seen has told it nothing, and keeps
+/// the prior's verdict.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shrinkage {
+    /// The prior's centre on raw layers, outdoors (w_p:o, w_p:m, w_c:o, w_c:m) and indoors.
+    pub prior: [f32; 4],
+    pub prior_indoor: [f32; 2],
+    /// The evidence, in units of the prior's weighted layers, at which a cell is half way.
+    pub n0: f32,
+}
+
+impl Shrinkage {
+    /// λ·m + (1 − λ)·p for a cell of evidence n.
+    #[inline]
+    fn blend(&self, n: f32, m: f32, p: f32) -> f32 {
+        let lambda = if n > 0.0 { n / (n + self.n0) } else { 0.0 };
+        lambda * m + (1.0 - lambda) * p
+    }
 }
 
 impl<'a> CellTerms<'a> {
-    fn new(layers: &'a LayerSet, w: &WeightSet, wi: &IndoorWeightSet) -> CellTerms<'a> {
+    fn new(layers: &'a LayerSet, w: &WeightSet, wi: &IndoorWeightSet, shrink: Option<&Shrinkage>) -> CellTerms<'a> {
         CellTerms {
             layers: Layer::ALL.map(|l| layers.get(l)),
             w: [w.w_po as f32, w.w_pm as f32, w.w_co as f32, w.w_cm as f32],
             wi: [wi.w_po as f32, wi.w_pm as f32],
+            shrink: shrink.copied(),
         }
     }
 
@@ -66,16 +92,32 @@ impl<'a> CellTerms<'a> {
         self.layers[l.index()][i]
     }
 
-    /// M_obs (Eq. 3).
+    /// M_obs (Eq. 3), with the [`Shrinkage`] if any.
     fn m(&self, i: usize) -> f32 {
-        let [a, b, c, d] = self.w;
-        a * self.h(Layer::Po, i) - b * self.h(Layer::Pm, i) + c * self.h(Layer::Co, i) - d * self.h(Layer::Cm, i)
+        let eq3 = |[a, b, c, d]: [f32; 4]| {
+            a * self.h(Layer::Po, i) - b * self.h(Layer::Pm, i) + c * self.h(Layer::Co, i) - d * self.h(Layer::Cm, i)
+        };
+        match &self.shrink {
+            None => eq3(self.w),
+            Some(s) => {
+                let [a, b, _, _] = s.prior;
+                let n = a * self.h(Layer::Po, i) + b * self.h(Layer::Pm, i);
+                s.blend(n, eq3(self.w), eq3(s.prior))
+            }
+        }
     }
 
-    /// M̃_obs (Eq. 4).
+    /// M̃_obs (Eq. 4), with the [`Shrinkage`] if any.
     fn m_indoor(&self, i: usize) -> f32 {
-        let [a, b] = self.wi;
-        a * self.h(Layer::InPo, i) - b * self.h(Layer::InPm, i)
+        let eq4 = |[a, b]: [f32; 2]| a * self.h(Layer::InPo, i) - b * self.h(Layer::InPm, i);
+        match &self.shrink {
+            None => eq4(self.wi),
+            Some(s) => {
+                let [a, b] = s.prior_indoor;
+                let n = a * self.h(Layer::InPo, i) + b * self.h(Layer::InPm, i);
+                s.blend(n, eq4(self.wi), eq4(s.prior_indoor))
+            }
+        }
     }
 
     /// The indoor position+LRS evidence outweighs the outdoor one.
@@ -96,18 +138,21 @@ pub struct FusedMap {
     pub after: Vec<CellClass>,
     pub weights: WeightSet,
     pub indoor_weights: IndoorWeightSet,
+    pub shrinkage: Option<Shrinkage>,
 }
 
 impl FusedMap {
-    /// Fuses the layers; `surface` is the (hit, free) vote counts of placed anti-aliasing
-    /// scans, which decide a cell's class after anti-aliasing wherever they exist.
+    /// Fuses the layers, each cell's weights drawn toward the prior by `shrinkage` if given;
+    /// `surface` is the (hit, free) vote counts of placed anti-aliasing scans, which decide a
+    /// cell's class after anti-aliasing wherever they exist.
     pub fn fuse(
         layers: &LayerSet,
         weights: &WeightSet,
         indoor_weights: &IndoorWeightSet,
+        shrinkage: Option<&Shrinkage>,
         surface: Option<(&[u32], &[u32])>,
     ) -> FusedMap {
-        let terms = CellTerms::new(layers, weights, indoor_weights);
+        let terms = CellTerms::new(layers, weights, indoor_weights, shrinkage);
         let n = layers.grid.len();
         let m_outdoor: Vec<f32> = (0..n).map(|i| terms.m(i)).collect();
         let m_indoor: Vec<f32> = (0..n).map(|i| terms.m_indoor(i)).collect();
@@ -132,6 +177,7 @@ impl FusedMap {
             after,
             weights: *weights,
             indoor_weights: *indoor_weights,
+            shrinkage: shrinkage.copied(),
         }
     }
 
@@ -149,12 +195,11 @@ impl FusedMap {
     /// the same values, for a caller that reads only around a few scans of a large site.
     pub fn boundary_field_within(
         layers: &LayerSet,
-        w: &WeightSet,
-        wi: &IndoorWeightSet,
+        (w, wi, shrinkage): (&WeightSet, &IndoorWeightSet, Option<&Shrinkage>),
         [x0, y0, x1, y1]: [usize; 4],
         field: &mut [f32],
     ) {
-        let terms = CellTerms::new(layers, w, wi);
+        let terms = CellTerms::new(layers, w, wi, shrinkage);
         let (alpha, alpha_in) = (w.alpha as f32, wi.alpha as f32);
         let width = layers.grid.width;
         for y in y0..y1.min(layers.grid.height) {
@@ -246,16 +291,50 @@ mod tests {
         let layers = LayerSet { grid, h };
         let w = WeightSet { w_po: 1.3, w_pm: 0.7, w_co: 0.2, w_cm: 1.1, alpha: -0.1 };
         let wi = IndoorWeightSet { w_po: 0.9, w_pm: 1.2, alpha: 0.05 };
-        let full = FusedMap::fuse(&layers, &w, &wi, None).boundary_field();
-        let mut part = vec![f32::NAN; grid.len()];
-        FusedMap::boundary_field_within(&layers, &w, &wi, [2, 1, 9, 30], &mut part);
-        for (i, (a, b)) in full.iter().zip(&part).enumerate() {
-            let (x, y) = (i % 13, i / 13);
-            if (2..9).contains(&x) && (1..7).contains(&y) {
-                assert_eq!(a.to_bits(), b.to_bits(), "cell {x}, {y}");
-            } else {
-                assert!(b.is_nan(), "cell {x}, {y} outside the rectangle was written");
+        let shrink = Shrinkage { prior: [1.0, 0.9, 0.4, 1.0], prior_indoor: [1.0, 1.1], n0: 1.5 };
+        for shrinkage in [None, Some(&shrink)] {
+            let full = FusedMap::fuse(&layers, &w, &wi, shrinkage, None).boundary_field();
+            let mut part = vec![f32::NAN; grid.len()];
+            FusedMap::boundary_field_within(&layers, (&w, &wi, shrinkage), [2, 1, 9, 30], &mut part);
+            for (i, (a, b)) in full.iter().zip(&part).enumerate() {
+                let (x, y) = (i % 13, i / 13);
+                if (2..9).contains(&x) && (1..7).contains(&y) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "cell {x}, {y}");
+                } else {
+                    assert!(b.is_nan(), "cell {x}, {y} outside the rectangle was written");
+                }
             }
+        }
+    }
+
+    #[test]
+    fn shrinkage_gives_a_thinly_seen_cell_the_priors_verdict_and_a_well_seen_one_the_weights() {
+        // One row of cells: obstacle evidence against movable evidence at a 3 : 2 ratio,
+        // scaled from a trace to a hundred times the half-way point, no communication.
+        let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 5, height: 1 };
+        let amounts = [0.0f32, 0.01, 0.05, 1.0, 100.0];
+        let mut h = vec![vec![0.0f32; 5]; 6];
+        for (i, &a) in amounts.iter().enumerate() {
+            h[Layer::Po.index()][i] = 2.0 * a;
+            h[Layer::Pm.index()][i] = 3.0 * a;
+        }
+        let layers = LayerSet { grid, h };
+        // The prior calls the cells movable (2 − 3·1 < 0), the weights obstacle (3·2 − 3 > 0).
+        let w = WeightSet { w_po: 3.0, w_pm: 1.0, w_co: 0.0, w_cm: 0.0, alpha: 0.0 };
+        let wi = IndoorWeightSet { w_po: 1.0, w_pm: 1.0, alpha: 0.0 };
+        let shrink = Shrinkage { prior: [1.0, 1.0, 1.0, 1.0], prior_indoor: [1.0, 1.0], n0: 1.0 };
+        let plain = FusedMap::fuse(&layers, &w, &wi, None, None);
+        let shrunk = FusedMap::fuse(&layers, &w, &wi, Some(&shrink), None);
+        use CellClass::{Movable, Obstacle};
+        // Without evidence M is 0 either way, which is an obstacle (M ≥ α); the blend a·(4λ − 1)
+        // turns movable below λ = 1/4, a < 1/15.
+        assert_eq!(plain.before, [Obstacle, Obstacle, Obstacle, Obstacle, Obstacle]);
+        assert_eq!(shrunk.before, [Obstacle, Movable, Movable, Obstacle, Obstacle]);
+        // λ·(2·3·a − 3a) + (1 − λ)·(2a − 3a) with n = 5a: the blend itself, not only its sign.
+        for (i, &a) in amounts.iter().enumerate() {
+            let lambda = if a > 0.0 { 5.0 * a / (5.0 * a + 1.0) } else { 0.0 };
+            let expected = lambda * 3.0 * a - (1.0 - lambda) * a;
+            assert!((shrunk.m_outdoor[i] - expected).abs() <= 1e-5 * (1.0 + expected.abs()), "cell {i}");
         }
     }
 }

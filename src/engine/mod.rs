@@ -84,6 +84,11 @@ pub struct EngineConfig {
     /// empirical map, so the prior is centred on it; see [`Engine`]'s scales). When false, each
     /// layer is divided by its mean alone, and w = 1 each is a different map.
     pub relative_weights: bool,
+    /// n0 of [`fusion::Shrinkage`] for the adaptive methods' maps: each cell's weights drawn
+    /// toward the prior's centre where its position+LRS evidence is below about n0 (in units of
+    /// the prior's normalised layers, which average about one over observed cells); 0 (the
+    /// default) is Eq. 3 and 4 as the paper has them.
+    pub shrink_n0: f64,
     pub seed: u64,
 }
 
@@ -184,6 +189,10 @@ impl EngineConfig {
             "window.max_gap_s" => self.window.max_gap_s = num()?,
             "max_step_m" => self.max_step_m = num()?,
             "prior_every" => self.prior_every = count()?,
+            "fusion.shrink_n0" => match num()? {
+                v if v.is_finite() && v >= 0.0 => self.shrink_n0 = v,
+                _ => return Err(format!("{key}: expected a number of at least 0, got {value:?}")),
+            },
             _ => return Err(format!("unknown parameter {key:?}")),
         }
         self.indoor_filter = FilterParams { particles: self.indoor_filter.particles, ..self.filter };
@@ -230,6 +239,7 @@ impl EngineConfig {
             checkpoint_every,
             prior_every: 4,
             relative_weights: true,
+            shrink_n0: 0.0,
             seed: 1,
         })
     }
@@ -414,6 +424,17 @@ impl Engine {
         (outdoor, indoor)
     }
 
+    /// The [`fusion::Shrinkage`] of an adaptive method's map on layers of these scales: toward
+    /// w = 1 each, the prior's centre (the empirical map with `relative_weights`).
+    fn shrinkage(&self, scales: &[f64; 4], indoor_scales: &[f64; 2]) -> Option<fusion::Shrinkage> {
+        let raw = |s: f64| (1.0 / s.max(1e-12)) as f32;
+        (self.config.method.adaptive() && self.config.shrink_n0 > 0.0).then(|| fusion::Shrinkage {
+            prior: scales.map(raw),
+            prior_indoor: indoor_scales.map(raw),
+            n0: self.config.shrink_n0 as f32,
+        })
+    }
+
     /// Ingests the next window (`window.k` must equal [`Engine::len`]; windows come in order).
     pub fn ingest(&mut self, drill: &Drill, window: &Window) {
         while !self.ingest_part(drill, window, usize::MAX) {}
@@ -531,7 +552,8 @@ impl Engine {
             } else {
                 method.fixed_weights(&self.head)
             };
-            placements = self.place_scans(drill, window, &candidates, prior, &w, &wi);
+            let shrinkage = self.shrinkage(&prior_scales, &prior_indoor_scales);
+            placements = self.place_scans(drill, window, &candidates, prior, (&w, &wi, shrinkage.as_ref()));
         }
         self.prior = prior_state;
         PendingWindow { k, out_est, in_est, placements, next_node: 0 }
@@ -711,8 +733,7 @@ impl Engine {
         window: &Window,
         candidates: &[Option<normals::NormalCandidates>],
         prior: &LayerSet,
-        w: &WeightSet,
-        wi: &IndoorWeightSet,
+        weights: (&WeightSet, &IndoorWeightSet, Option<&fusion::Shrinkage>),
     ) -> Vec<Placement> {
         let mut out = Vec::new();
         let params = self.config.surface;
@@ -753,7 +774,7 @@ impl Engine {
                 clamp(u1.ceil() + 1.0, grid.width),
                 clamp(v1.ceil() + 1.0, grid.height),
             ];
-            FusedMap::boundary_field_within(prior, w, wi, rect, field);
+            FusedMap::boundary_field_within(prior, weights, rect, field);
         }
         for (node, pose, normals) in scans {
             if let Some((shift, turn, score)) =
@@ -798,7 +819,8 @@ impl Engine {
             (None, None) => None,
             (h, f) => Some((h.unwrap_or(&[]), f.unwrap_or(&[]))),
         };
-        let map = FusedMap::fuse(&layers, &record.weights, &record.indoor_weights, surface);
+        let shrinkage = self.shrinkage(&record.scales, &record.indoor_scales);
+        let map = FusedMap::fuse(&layers, &record.weights, &record.indoor_weights, shrinkage.as_ref(), surface);
         Some(Snapshot { window: k, layers, map, record })
     }
 
