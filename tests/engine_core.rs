@@ -166,7 +166,7 @@ fn the_same_logs_and_seed_give_the_same_bits() {
 }
 
 /// [`fingerprint`] of the adaptive map and weights of the block drill above.
-const FINGERPRINT: u64 = 0x91c5_d01d_7203_7ec0;
+const FINGERPRINT: u64 = 0x4cc6_e1d2_5b9e_a6f7;
 
 /// FNV-1a over the map classes and the weights' bits.
 fn fingerprint(s: &Snapshot) -> u64 {

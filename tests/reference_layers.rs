@@ -1,5 +1,6 @@
 //! The fast engine against the paper-literal reference (`rescuemap::engine::reference`): the
-//! six layers H after any window, and the map of Eq. 3/4 for the same weights.
+//! six layers H after any window, and the map of Eq. 3/4 for the same weights (and, for the
+//! adaptive methods, the same shrinkage toward the prior, `fusion::Shrinkage`).
 //!
 //! Tolerances, and why:
 //! - **H, same labels** (the reference with the engine's square support and 1/256 p(d)): every
@@ -45,16 +46,33 @@ fn layer_error(snap: &Snapshot, reference: &ReferenceLayers) -> f64 {
 /// evidence.
 fn map_mismatch(snap: &Snapshot, reference: &ReferenceLayers) -> (usize, usize, usize) {
     let (w, wi) = (snap.record.weights, snap.record.indoor_weights);
-    let (classes, m, mi) = reference.fuse(&w, &wi);
+    let shrink = snap.map.shrinkage;
+    let (classes, m, mi) = reference.fuse(&w, &wi, shrink.as_ref());
     let h = |l: Layer, i: usize| reference.get(l)[i];
+    // Σ|w·H| of the layers given, and with a shrinkage the same blend of the weights' and the
+    // prior's sums as M is of their M.
+    let size = |weights: &[f64], prior: Option<(&[f32], f32)>, layers: &[Layer], i: usize| {
+        let sum = |ws: &[f64]| layers.iter().zip(ws).map(|(&l, wl)| wl.abs() * h(l, i)).sum::<f64>();
+        match prior {
+            None => sum(weights),
+            Some((p, n0)) => {
+                let p: Vec<f64> = p.iter().map(|&v| f64::from(v)).collect();
+                let n = p[0] * h(layers[0], i) + p[1] * h(layers[1], i);
+                let lambda = if n > 0.0 { n / (n + f64::from(n0)) } else { 0.0 };
+                lambda * sum(weights) + (1.0 - lambda) * sum(&p)
+            }
+        }
+    };
     let (mut wrong, mut band, mut observed) = (0, 0, 0);
     for i in 0..classes.len() {
         let indoor = h(Layer::InPo, i) + h(Layer::InPm, i) > h(Layer::Po, i) + h(Layer::Pm, i);
         let (margin, size) = if indoor {
-            (mi[i] - wi.alpha, wi.w_po.abs() * h(Layer::InPo, i) + wi.w_pm.abs() * h(Layer::InPm, i))
+            let prior = shrink.as_ref().map(|s| (&s.prior_indoor[..], s.n0));
+            (mi[i] - wi.alpha, size(&[wi.w_po, wi.w_pm], prior, &[Layer::InPo, Layer::InPm], i))
         } else {
-            let terms = [w.w_po, w.w_pm, w.w_co, w.w_cm].into_iter().zip([Layer::Po, Layer::Pm, Layer::Co, Layer::Cm]);
-            (m[i] - w.alpha, terms.map(|(wl, l)| wl.abs() * h(l, i)).sum::<f64>())
+            let prior = shrink.as_ref().map(|s| (&s.prior[..], s.n0));
+            let layers = [Layer::Po, Layer::Pm, Layer::Co, Layer::Cm];
+            (m[i] - w.alpha, size(&[w.w_po, w.w_pm, w.w_co, w.w_cm], prior, &layers, i))
         };
         // The flag itself compares two sums of layers: near a tie it is as uncertain as M.
         let (inside, outside) = (h(Layer::InPo, i) + h(Layer::InPm, i), h(Layer::Po, i) + h(Layer::Pm, i));
@@ -142,7 +160,7 @@ fn the_paper_literal_disc_and_p_of_d_change_few_cells() {
     ] {
         let paper = layers_at(&drill, &config, &windows, k, options);
         let w = snap.record.weights;
-        let (classes, _, _) = paper.fuse(&w, &snap.record.indoor_weights);
+        let (classes, _, _) = paper.fuse(&w, &snap.record.indoor_weights, snap.map.shrinkage.as_ref());
         let size = |i: usize| {
             let l = [Layer::Po, Layer::Pm, Layer::Co, Layer::Cm];
             [w.w_po, w.w_pm, w.w_co, w.w_cm].iter().zip(l).map(|(wl, l)| wl.abs() * paper.get(l)[i]).sum::<f64>()

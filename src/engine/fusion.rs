@@ -4,7 +4,9 @@
 //! M̃_obs = w̃_p:o·H̃_p:o − w̃_p:m·H̃_p:m (Eq. 4); a cell is obstacle when M ≥ α (M̃ ≥ α̃).
 //! The indoor and outdoor maps merge into one by each cell's flag: a cell is indoor when the
 //! indoor position+LRS evidence there outweighs the outdoor position+LRS evidence (the
-//! communication layers do not vote, since failed links cross buildings wholesale).
+//! communication layers do not vote, since failed links cross buildings wholesale). The adaptive
+//! methods' maps blend each cell's M with the prior's where the cell has little evidence
+//! ([`Shrinkage`]).
 
 use super::grid::GridSpec;
 use super::layers::{Layer, LayerSet, UNIT};
@@ -55,7 +57,8 @@ struct CellTerms<'a> {
 }
 
 /// Each cell's weights drawn toward the prior's centre where its position+LRS evidence is
-/// thin (`fusion.shrink_n0`, off by default; docs/engine.md, "The first 200 seconds"): with n
+/// thin (`fusion.shrink_n0`, 1 by default for the adaptive methods; docs/engine.md, "Departures
+/// from the paper" and "The first 200 seconds"): with n
 /// the cell's H_p:o and H_p:m weighted by the prior's weights, M = λ·M_w + (1 − λ)·M_prior,
 /// λ = n / (n + n0), and the same indoors with the indoor pair. The filter fits its weights
 /// where the LRS sees surfaces; a cell the team has barely seen has told it nothing, and keeps

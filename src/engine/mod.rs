@@ -86,8 +86,8 @@ pub struct EngineConfig {
     pub relative_weights: bool,
     /// n0 of [`fusion::Shrinkage`] for the adaptive methods' maps: each cell's weights drawn
     /// toward the prior's centre where its position+LRS evidence is below about n0 (in units of
-    /// the prior's normalised layers, which average about one over observed cells); 0 (the
-    /// default) is Eq. 3 and 4 as the paper has them.
+    /// the prior's normalised layers, which average about one over observed cells). 1 by
+    /// default; 0 is Eq. 3 and 4 as the paper has them.
     pub shrink_n0: f64,
     pub seed: u64,
 }
@@ -239,7 +239,7 @@ impl EngineConfig {
             checkpoint_every,
             prior_every: 4,
             relative_weights: true,
-            shrink_n0: 0.0,
+            shrink_n0: 1.0,
             seed: 1,
         })
     }

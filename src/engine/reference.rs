@@ -23,7 +23,7 @@
 //! square that holds it) and p(d) in full precision (the engine keeps it in 1/256 steps).
 
 use super::comm::p_of_d;
-use super::fusion::{CellClass, IndoorWeightSet, WeightSet};
+use super::fusion::{CellClass, IndoorWeightSet, Shrinkage, WeightSet};
 use super::grid::GridSpec;
 use super::kernel::normal_cdf;
 use super::layers::{Channel, INDOOR_BINS, KernelBank, Layer, UNIT};
@@ -120,13 +120,35 @@ impl ReferenceLayers {
     }
 
     /// Eq. 3 and Eq. 4 and the engine's indoor/outdoor merge, in f64: the class of every cell
-    /// before anti-aliasing, with M and M̃.
-    pub fn fuse(&self, w: &WeightSet, wi: &IndoorWeightSet) -> (Vec<CellClass>, Vec<f64>, Vec<f64>) {
+    /// before anti-aliasing, with M and M̃; with `shrink`, each cell's M and M̃ blended with the
+    /// prior's as [`Shrinkage`] defines it.
+    pub fn fuse(
+        &self,
+        w: &WeightSet,
+        wi: &IndoorWeightSet,
+        shrink: Option<&Shrinkage>,
+    ) -> (Vec<CellClass>, Vec<f64>, Vec<f64>) {
         let n = self.grid.len();
         let (po, pm, co, cm) = (self.get(Layer::Po), self.get(Layer::Pm), self.get(Layer::Co), self.get(Layer::Cm));
         let (ipo, ipm) = (self.get(Layer::InPo), self.get(Layer::InPm));
-        let m: Vec<f64> = (0..n).map(|i| w.w_po * po[i] - w.w_pm * pm[i] + w.w_co * co[i] - w.w_cm * cm[i]).collect();
-        let mi: Vec<f64> = (0..n).map(|i| wi.w_po * ipo[i] - wi.w_pm * ipm[i]).collect();
+        let eq3 = |[a, b, c, d]: [f64; 4], i: usize| a * po[i] - b * pm[i] + c * co[i] - d * cm[i];
+        let eq4 = |[a, b]: [f64; 2], i: usize| a * ipo[i] - b * ipm[i];
+        let (ws, wis) = ([w.w_po, w.w_pm, w.w_co, w.w_cm], [wi.w_po, wi.w_pm]);
+        // λ·M_w + (1 − λ)·M_prior, λ = n / (n + n0) and 0 without evidence.
+        let blend = |n: f64, n0: f64, m: f64, p: f64| {
+            let lambda = if n > 0.0 { n / (n + n0) } else { 0.0 };
+            lambda * m + (1.0 - lambda) * p
+        };
+        let (m, mi): (Vec<f64>, Vec<f64>) = match shrink {
+            None => ((0..n).map(|i| eq3(ws, i)).collect(), (0..n).map(|i| eq4(wis, i)).collect()),
+            Some(s) => {
+                let (p, pi, n0) = (s.prior.map(f64::from), s.prior_indoor.map(f64::from), f64::from(s.n0));
+                (
+                    (0..n).map(|i| blend(p[0] * po[i] + p[1] * pm[i], n0, eq3(ws, i), eq3(p, i))).collect(),
+                    (0..n).map(|i| blend(pi[0] * ipo[i] + pi[1] * ipm[i], n0, eq4(wis, i), eq4(pi, i))).collect(),
+                )
+            }
+        };
         let classes = (0..n)
             .map(|i| {
                 let obstacle = if ipo[i] + ipm[i] > po[i] + pm[i] { mi[i] >= wi.alpha } else { m[i] >= w.alpha };
