@@ -163,10 +163,36 @@ fn the_same_logs_and_seed_give_the_same_bits() {
     // across platforms. It changes whenever the engine's results do; then the native run prints
     // the new value to put here, and the browser run checks it.
     assert_eq!(h, FINGERPRINT, "map fingerprint {h:016x}, expected {FINGERPRINT:016x}");
+    // Without the shrinkage toward the prior (n0 = 0) the map is Eq. 3 and 4 as the paper has
+    // them, the bits the engine gave before the shrinkage existed.
+    let mut config = EngineConfig::for_drill(&drill, Method::Adaptive).unwrap();
+    config.set("fusion.shrink_n0", "0").unwrap();
+    let plain = Engine::run(&drill, config).unwrap().0;
+    let h = fingerprint(&plain.snapshot(last).unwrap());
+    assert_eq!(h, FINGERPRINT_EQ3, "map fingerprint {h:016x} with n0 = 0, expected {FINGERPRINT_EQ3:016x}");
 }
 
 /// [`fingerprint`] of the adaptive map and weights of the block drill above.
 const FINGERPRINT: u64 = 0x4cc6_e1d2_5b9e_a6f7;
+/// The same with `fusion.shrink_n0=0`.
+const FINGERPRINT_EQ3: u64 = 0x91c5_d01d_7203_7ec0;
+
+#[test]
+fn the_shrinkage_touches_the_adaptive_map_only() {
+    // `empirical` and `logodds` build their maps from fixed weights: n0 changes nothing there.
+    let drill = block_drill(6, 30.0, Sources::clean(), 4).drill;
+    for method in [Method::Empirical, Method::LogOdds] {
+        let with = |n0: &str| {
+            let mut config = EngineConfig::for_drill(&drill, method).unwrap();
+            config.set("fusion.shrink_n0", n0).unwrap();
+            let engine = Engine::run(&drill, config).unwrap().0;
+            engine.snapshot(engine.len() - 1).unwrap()
+        };
+        let (a, b) = (with("0"), with("5"));
+        assert!(same(&a, &b), "{method}: the map moved with n0");
+        assert_eq!(a.map.shrinkage, None);
+    }
+}
 
 /// FNV-1a over the map classes and the weights' bits.
 fn fingerprint(s: &Snapshot) -> u64 {

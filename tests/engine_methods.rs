@@ -212,6 +212,9 @@ fn switches_and_counts_are_refused_unless_they_are_one() {
         ("filter.relative", "on"),
         ("surface.hits_per_scan", "-5"),
         ("filter.particles", "2.5"),
+        ("fusion.shrink_n0", "-1"),
+        ("fusion.shrink_n0", "inf"),
+        ("fusion.shrink_n0", "NaN"),
     ] {
         let err = config.set(key, bad).unwrap_err();
         assert!(err.contains(key) && err.contains(&format!("{bad:?}")), "{key}={bad}: {err}");
@@ -219,6 +222,8 @@ fn switches_and_counts_are_refused_unless_they_are_one() {
     assert!(config.surface.enabled && config.relative_weights);
     config.set("surface.enabled", "false").unwrap();
     config.set("filter.particles", "64").unwrap();
+    config.set("fusion.shrink_n0", "0").unwrap();
     assert!(!config.surface.enabled);
     assert_eq!(config.filter.particles, 64);
+    assert_eq!(config.shrink_n0, 0.0);
 }

@@ -3,7 +3,7 @@
 
 use super::load::read_drill_path;
 use crate::drill::Drill;
-use crate::engine::{Engine, EngineConfig, Estimate, IndoorWeightSet, Method, WeightSet};
+use crate::engine::{Engine, EngineConfig, Estimate, IndoorWeightSet, Method, Shrinkage, WeightSet};
 use crate::formats::{self, Limits};
 use crate::num::{Num, seconds};
 use anyhow::{Context, Result, bail};
@@ -116,6 +116,9 @@ struct FuseReport {
     obstacle_share: f64,
     final_weights: WeightSet,
     final_indoor_weights: IndoorWeightSet,
+    /// The adaptive map's shrinkage toward the prior (its prior weights on raw layers and n0),
+    /// null for the other methods: with the weights, what rebuilds M from the layers.
+    shrinkage: Option<Shrinkage>,
     windows: Vec<WindowWeights>,
 }
 
@@ -209,6 +212,7 @@ pub fn fuse(
             obstacle_share: map.obstacle_share(),
             final_weights: snap.record.weights,
             final_indoor_weights: snap.record.indoor_weights,
+            shrinkage: map.shrinkage,
             windows: engine
                 .records()
                 .iter()

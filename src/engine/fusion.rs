@@ -5,7 +5,7 @@
 //! The indoor and outdoor maps merge into one by each cell's flag: a cell is indoor when the
 //! indoor position+LRS evidence there outweighs the outdoor position+LRS evidence (the
 //! communication layers do not vote, since failed links cross buildings wholesale). The adaptive
-//! methods' maps blend each cell's M with the prior's where the cell has little evidence
+//! method's map blends each cell's M with the prior's where the cell has little evidence
 //! ([`Shrinkage`]).
 
 use super::grid::GridSpec;
@@ -53,17 +53,19 @@ struct CellTerms<'a> {
     layers: [&'a [f32]; 6],
     w: [f32; 4],
     wi: [f32; 2],
+    /// α and α̃, which the [`Shrinkage`] compares the prior's M with (the prior's own are 0).
+    alpha: [f32; 2],
     shrink: Option<Shrinkage>,
 }
 
 /// Each cell's weights drawn toward the prior's centre where its position+LRS evidence is
-/// thin (`fusion.shrink_n0`, 1 by default for the adaptive methods; docs/engine.md, "Departures
-/// from the paper" and "The first 200 seconds"): with n
-/// the cell's H_p:o and H_p:m weighted by the prior's weights, M = λ·M_w + (1 − λ)·M_prior,
+/// thin (`fusion.shrink_n0`, 1 by default for the adaptive method; docs/engine.md, "Departures
+/// from the paper" and "The first 200 seconds"): with n the cell's H_p:o and H_p:m weighted by
+/// the prior's weights, M − α = λ·(M_w − α) + (1 − λ)·M_prior (the prior's α is 0),
 /// λ = n / (n + n0), and the same indoors with the indoor pair. The filter fits its weights
 /// where the LRS sees surfaces; a cell the team has barely seen has told it nothing, and keeps
 /// the prior's verdict.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Shrinkage {
     /// The prior's centre on raw layers, outdoors (w_p:o, w_p:m, w_c:o, w_c:m) and indoors.
     pub prior: [f32; 4],
@@ -73,10 +75,12 @@ pub struct Shrinkage {
 }
 
 impl Shrinkage {
-    /// λ·m + (1 − λ)·p for a cell of evidence n.
+    /// λ·m + (1 − λ)·(p + α) for a cell of evidence n: the M whose M − α is λ·(m − α) +
+    /// (1 − λ)·p.
     #[inline]
-    fn blend(&self, n: f32, m: f32, p: f32) -> f32 {
+    fn blend(&self, n: f32, m: f32, p: f32, alpha: f32) -> f32 {
         let lambda = if n > 0.0 { n / (n + self.n0) } else { 0.0 };
+        let p = if alpha != 0.0 { p + alpha } else { p };
         lambda * m + (1.0 - lambda) * p
     }
 }
@@ -87,6 +91,7 @@ impl<'a> CellTerms<'a> {
             layers: Layer::ALL.map(|l| layers.get(l)),
             w: [w.w_po as f32, w.w_pm as f32, w.w_co as f32, w.w_cm as f32],
             wi: [wi.w_po as f32, wi.w_pm as f32],
+            alpha: [w.alpha as f32, wi.alpha as f32],
             shrink: shrink.copied(),
         }
     }
@@ -105,7 +110,7 @@ impl<'a> CellTerms<'a> {
             Some(s) => {
                 let [a, b, _, _] = s.prior;
                 let n = a * self.h(Layer::Po, i) + b * self.h(Layer::Pm, i);
-                s.blend(n, eq3(self.w), eq3(s.prior))
+                s.blend(n, eq3(self.w), eq3(s.prior), self.alpha[0])
             }
         }
     }
@@ -118,7 +123,7 @@ impl<'a> CellTerms<'a> {
             Some(s) => {
                 let [a, b] = s.prior_indoor;
                 let n = a * self.h(Layer::InPo, i) + b * self.h(Layer::InPm, i);
-                s.blend(n, eq4(self.wi), eq4(s.prior_indoor))
+                s.blend(n, eq4(self.wi), eq4(s.prior_indoor), self.alpha[1])
             }
         }
     }
@@ -312,7 +317,7 @@ mod tests {
 
     #[test]
     fn shrinkage_gives_a_thinly_seen_cell_the_priors_verdict_and_a_well_seen_one_the_weights() {
-        // One row of cells: obstacle evidence against movable evidence at a 3 : 2 ratio,
+        // One row of cells: obstacle evidence against movable evidence at a 2 : 3 ratio,
         // scaled from a trace to a hundred times the half-way point, no communication.
         let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 5, height: 1 };
         let amounts = [0.0f32, 0.01, 0.05, 1.0, 100.0];

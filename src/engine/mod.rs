@@ -28,7 +28,7 @@ pub mod surface;
 pub mod weights;
 pub mod window;
 
-pub use fusion::{CellClass, FusedMap, IndoorWeightSet, WeightSet};
+pub use fusion::{CellClass, FusedMap, IndoorWeightSet, Shrinkage, WeightSet};
 pub use grid::GridSpec;
 pub use layers::{Layer, LayerSet};
 pub use method::Method;
@@ -84,7 +84,7 @@ pub struct EngineConfig {
     /// empirical map, so the prior is centred on it; see [`Engine`]'s scales). When false, each
     /// layer is divided by its mean alone, and w = 1 each is a different map.
     pub relative_weights: bool,
-    /// n0 of [`fusion::Shrinkage`] for the adaptive methods' maps: each cell's weights drawn
+    /// n0 of [`fusion::Shrinkage`] for the adaptive method's map: each cell's weights drawn
     /// toward the prior's centre where its position+LRS evidence is below about n0 (in units of
     /// the prior's normalised layers, which average about one over observed cells). 1 by
     /// default; 0 is Eq. 3 and 4 as the paper has them.
@@ -191,7 +191,7 @@ impl EngineConfig {
             "prior_every" => self.prior_every = count()?,
             "fusion.shrink_n0" => match num()? {
                 v if v.is_finite() && v >= 0.0 => self.shrink_n0 = v,
-                _ => return Err(format!("{key}: expected a number of at least 0, got {value:?}")),
+                _ => return Err(format!("{key}: expected a finite number of at least 0, got {value:?}")),
             },
             _ => return Err(format!("unknown parameter {key:?}")),
         }
@@ -424,14 +424,16 @@ impl Engine {
         (outdoor, indoor)
     }
 
-    /// The [`fusion::Shrinkage`] of an adaptive method's map on layers of these scales: toward
-    /// w = 1 each, the prior's centre (the empirical map with `relative_weights`).
+    /// The [`fusion::Shrinkage`] of the adaptive method's map on layers of these scales: toward
+    /// w = 1 each, the prior's centre (the empirical map with `relative_weights`). None for the
+    /// other methods, and for an n0 that is 0 in f32.
     fn shrinkage(&self, scales: &[f64; 4], indoor_scales: &[f64; 2]) -> Option<fusion::Shrinkage> {
         let raw = |s: f64| (1.0 / s.max(1e-12)) as f32;
-        (self.config.method.adaptive() && self.config.shrink_n0 > 0.0).then(|| fusion::Shrinkage {
+        let n0 = self.config.shrink_n0 as f32;
+        (self.config.method.adaptive() && n0 > 0.0).then(|| fusion::Shrinkage {
             prior: scales.map(raw),
             prior_indoor: indoor_scales.map(raw),
-            n0: self.config.shrink_n0 as f32,
+            n0,
         })
     }
 

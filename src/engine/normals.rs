@@ -70,7 +70,7 @@ impl NormalCandidates {
         // far above the 1e-9 m the definition tests (the points carry rounding of about
         // 1e-15 m).
         let step = scan.angle_step_rad.abs();
-        let mut beams = Vec::new();
+        let mut beams = Vec::with_capacity(hits.len());
         let mut resolved = step.is_finite() && step <= 0.75;
         for (j, w) in hits.windows(3).enumerate() {
             let (Some(ra), Some(r), Some(rb)) = (w[0], w[1], w[2]) else { continue };

@@ -343,8 +343,13 @@ fn crossed<const KEEP: bool>(
 
 /// The in-grid cells crossed by a→b, in order.
 pub fn segment_cells(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> Vec<usize> {
-    let mut out = Vec::new();
-    walk_segment(grid, a, b, |i, _, _| out.push(i));
+    let (ua, ub) = (cell_coords(grid, a), cell_coords(grid, b));
+    // The walk enters a new cell at each column or row side it crosses: room for those and its
+    // first cell, once (within the walk's own bound, and none for ends that are not numbers).
+    let sides = |k: usize| (ub[k].floor() - ua[k].floor()).abs();
+    let cells = (sides(0) + sides(1) + 1.0).min((grid.width + grid.height + 2) as f64);
+    let mut out = Vec::with_capacity(cells as usize);
+    out.extend(CellWalk::new(grid, ua, ub).map(|(cell, _, _)| cell));
     out
 }
 

@@ -134,18 +134,20 @@ impl ReferenceLayers {
         let eq3 = |[a, b, c, d]: [f64; 4], i: usize| a * po[i] - b * pm[i] + c * co[i] - d * cm[i];
         let eq4 = |[a, b]: [f64; 2], i: usize| a * ipo[i] - b * ipm[i];
         let (ws, wis) = ([w.w_po, w.w_pm, w.w_co, w.w_cm], [wi.w_po, wi.w_pm]);
-        // λ·M_w + (1 − λ)·M_prior, λ = n / (n + n0) and 0 without evidence.
-        let blend = |n: f64, n0: f64, m: f64, p: f64| {
+        // M − α = λ·(M_w − α) + (1 − λ)·M_prior, λ = n / (n + n0) and 0 without evidence.
+        let blend = |n: f64, n0: f64, m: f64, p: f64, alpha: f64| {
             let lambda = if n > 0.0 { n / (n + n0) } else { 0.0 };
-            lambda * m + (1.0 - lambda) * p
+            lambda * m + (1.0 - lambda) * (p + alpha)
         };
         let (m, mi): (Vec<f64>, Vec<f64>) = match shrink {
             None => ((0..n).map(|i| eq3(ws, i)).collect(), (0..n).map(|i| eq4(wis, i)).collect()),
             Some(s) => {
                 let (p, pi, n0) = (s.prior.map(f64::from), s.prior_indoor.map(f64::from), f64::from(s.n0));
                 (
-                    (0..n).map(|i| blend(p[0] * po[i] + p[1] * pm[i], n0, eq3(ws, i), eq3(p, i))).collect(),
-                    (0..n).map(|i| blend(pi[0] * ipo[i] + pi[1] * ipm[i], n0, eq4(wis, i), eq4(pi, i))).collect(),
+                    (0..n).map(|i| blend(p[0] * po[i] + p[1] * pm[i], n0, eq3(ws, i), eq3(p, i), w.alpha)).collect(),
+                    (0..n)
+                        .map(|i| blend(pi[0] * ipo[i] + pi[1] * ipm[i], n0, eq4(wis, i), eq4(pi, i), wi.alpha))
+                        .collect(),
                 )
             }
         };

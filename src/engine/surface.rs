@@ -370,10 +370,14 @@ pub fn vote_scan(
 ) {
     let grid = labeler.grid;
     let ranges: Vec<f32> = scan.ranges_m.iter().collect();
-    let point = |j: usize, r: f64| {
-        let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-        [xy[0] + r * libm::cos(a), xy[1] + r * libm::sin(a)]
-    };
+    // Each beam's direction, once: a hit's point and its neighbours' use the same ones.
+    let dirs: Vec<[f64; 2]> = (0..ranges.len())
+        .map(|j| {
+            let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+            [libm::cos(a), libm::sin(a)]
+        })
+        .collect();
+    let point = |j: usize, r: f64| [xy[0] + r * dirs[j][0], xy[1] + r * dirs[j][1]];
     // "Free" through the cells a beam along `dir` leaves within `len` of the scanner: every cell
     // of the walk to there but the one it ends in, which the walk leaves at its own length (len
     // up to rounding, so that comparing with len would keep that cell about half the time).
@@ -390,9 +394,7 @@ pub fn vote_scan(
         }
     };
     labeler.begin_log();
-    for (j, &range) in ranges.iter().enumerate() {
-        let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-        let dir = [libm::cos(a), libm::sin(a)];
+    for (j, (&range, &dir)) in ranges.iter().zip(&dirs).enumerate() {
         match lrs.classify(range) {
             Beam::Invalid => {}
             Beam::Clear => {
