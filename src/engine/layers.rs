@@ -762,65 +762,141 @@ pub fn sample_field_lanes(
     gx: &mut [f32; CHUNK],
     gy: &mut [f32; CHUNK],
 ) -> [bool; CHUNK] {
-    let (w, h) = (grid.width, grid.height);
-    let mut inside = [false; CHUNK];
-    if w < 2 || h < 2 || field.len() < grid.len() {
+    let lattice = FieldLattice::new(grid, field);
+    lattice.sample(field, (&lattice.axis(0, xs), &lattice.axis(1, ys)), m, gx, gy)
+}
+
+/// The lattice of cell centres that [`sample_field`] interpolates on, for [`CHUNK`] points at a
+/// time, with each point's coordinate along each axis taken apart from the lookup: a point's x
+/// part depends on its x alone, so a caller that looks up many points sharing their x (the
+/// placement search, which moves a scan along each axis in turn) computes that part once for
+/// all of them. [`sample_field_lanes`] is its two parts and one lookup.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldLattice {
+    grid: GridSpec,
+    inv: Option<f64>,
+    /// The largest lattice coordinate a point may have along each axis, exclusive.
+    last: [f64; 2],
+    /// The index stride of each axis.
+    stride: [usize; 2],
+    /// Whether the field holds the whole grid of at least two cells each way; otherwise every
+    /// point is looked up by [`sample_field`] itself.
+    lanes: bool,
+}
+
+/// One axis of [`CHUNK`] points on a [`FieldLattice`] (see [`FieldLattice::axis`]).
+#[derive(Clone, Copy, Debug)]
+pub struct AxisLanes {
+    /// The points' coordinates in metres.
+    coord: [f64; CHUNK],
+    /// The lower corner's part of the cell index: its column, or its row times the width; 0 for
+    /// a point off the lattice along this axis.
+    at: [usize; CHUNK],
+    /// How far past that corner the point lies, in cells.
+    t: [f32; CHUNK],
+    inside: [bool; CHUNK],
+}
+
+impl FieldLattice {
+    pub fn new(grid: &GridSpec, field: &[f32]) -> FieldLattice {
+        let (w, h) = (grid.width, grid.height);
+        FieldLattice {
+            grid: *grid,
+            inv: pow2_reciprocal(grid.cell_m),
+            last: [w.saturating_sub(1) as f64, h.saturating_sub(1) as f64],
+            stride: [1, w],
+            lanes: w >= 2 && h >= 2 && field.len() >= grid.len(),
+        }
+    }
+
+    /// Axis 0 (x) or 1 (y) of the points whose coordinates along it are `coords`.
+    #[inline(always)]
+    pub fn axis(&self, axis: usize, coords: &[f64; CHUNK]) -> AxisLanes {
+        let min = if axis == 0 { self.grid.min_x } else { self.grid.min_y };
+        // One step per loop, the lookups apart: so the compiler keeps the arithmetic in vector
+        // registers. The steps are those of `corner_coords` for one axis.
+        let mut u = [0f64; CHUNK];
+        for (u, &c) in u.iter_mut().zip(coords) {
+            let cells = match self.inv {
+                Some(inv) => (c - min) * inv,
+                None => (c - min) / self.grid.cell_m,
+            };
+            *u = cells - 0.5;
+        }
+        let mut out = AxisLanes { coord: *coords, at: [0; CHUNK], t: [0.0; CHUNK], inside: [false; CHUNK] };
+        for (inside, &u) in out.inside.iter_mut().zip(&u) {
+            // `&`, not `&&`: side by side rather than a branch after each.
+            *inside = (u >= 0.0) & (u < self.last[axis]);
+        }
+        for (i, &u) in u.iter().enumerate() {
+            let (c0, f0) = floor_of_nonnegative(u);
+            out.t[i] = (u - f0) as f32;
+            // Inside, the corner is at most the second-to-last cell, so both corners along this
+            // axis are in the field.
+            out.at[i] = if out.inside[i] { c0 as usize * self.stride[axis] } else { 0 };
+        }
+        out
+    }
+
+    /// M − α into `m` and ∇M into `gx`, `gy` for the points of these two axes that are inside,
+    /// and which those are; the lanes of the others are left as they were. Bit for bit
+    /// [`sample_field`] of each point.
+    pub fn sample(
+        &self,
+        field: &[f32],
+        (x, y): (&AxisLanes, &AxisLanes),
+        m: &mut [f32; CHUNK],
+        gx: &mut [f32; CHUNK],
+        gy: &mut [f32; CHUNK],
+    ) -> [bool; CHUNK] {
+        if !self.lanes {
+            let mut inside = [false; CHUNK];
+            for i in 0..CHUNK {
+                if let Some((v, g)) = sample_field(&self.grid, field, [x.coord[i], y.coord[i]]) {
+                    (m[i], gx[i], gy[i], inside[i]) = (v, g[0], g[1], true);
+                }
+            }
+            return inside;
+        }
+        let w = self.grid.width;
+        let (mut inside, mut at) = ([false; CHUNK], [0usize; CHUNK]);
         for i in 0..CHUNK {
-            if let Some((v, g)) = sample_field(grid, field, [xs[i], ys[i]]) {
-                (m[i], gx[i], gy[i], inside[i]) = (v, g[0], g[1], true);
+            inside[i] = x.inside[i] & y.inside[i];
+            // A point inside along both axes has its lower corner at most at the second-to-last
+            // column and row; one outside along an axis has 0 there instead, column 0 or row 0,
+            // which has the same room (the field holds at least two rows and two columns).
+            at[i] = x.at[i] + y.at[i];
+        }
+        let mut corners = [[0f32; CHUNK]; 4];
+        for i in 0..CHUNK {
+            // The four corners in one slice: one bounds check, not four.
+            let q = &field[at[i]..at[i] + w + 2];
+            [corners[0][i], corners[1][i], corners[2][i], corners[3][i]] = [q[0], q[1], q[w], q[w + 1]];
+        }
+        let [v00, v10, v01, v11] = corners;
+        // Every lane is interpolated (a lane outside holds cell 0's corners) and kept where
+        // inside: no branch per lane, and the gradient's scale chosen once for all of them.
+        let (mut value, mut dx, mut dy) = ([0f32; CHUNK], [0f32; CHUNK], [0f32; CHUNK]);
+        for i in 0..CHUNK {
+            (value[i], dx[i], dy[i]) = bilinear_differences([v00[i], v10[i], v01[i], v11[i]], x.t[i], y.t[i]);
+        }
+        match GradientScale::new(self.grid.cell_m, self.inv) {
+            GradientScale::Multiply(r) => {
+                for i in 0..CHUNK {
+                    (dx[i], dy[i]) = (dx[i] * r, dy[i] * r);
+                }
+            }
+            GradientScale::Divide(s) => {
+                for i in 0..CHUNK {
+                    (dx[i], dy[i]) = (dx[i] / s, dy[i] / s);
+                }
             }
         }
-        return inside;
-    }
-    let inv = pow2_reciprocal(grid.cell_m);
-    let (last_u, last_v) = ((w - 1) as f64, (h - 1) as f64);
-    // One step per loop, the corners' lookups apart: so the compiler keeps the arithmetic in
-    // vector registers.
-    let (mut fu, mut fv) = ([0f64; CHUNK], [0f64; CHUNK]);
-    for i in 0..CHUNK {
-        (fu[i], fv[i]) = corner_coords(grid, inv, [xs[i], ys[i]]);
-    }
-    for i in 0..CHUNK {
-        // `&`, not `&&`: four comparisons side by side rather than a branch after each.
-        inside[i] = (fu[i] >= 0.0) & (fv[i] >= 0.0) & (fu[i] < last_u) & (fv[i] < last_v);
-    }
-    let (mut at, mut tx, mut ty) = ([0usize; CHUNK], [0f32; CHUNK], [0f32; CHUNK]);
-    for i in 0..CHUNK {
-        let ((x0, fx0), (y0, fy0)) = (floor_of_nonnegative(fu[i]), floor_of_nonnegative(fv[i]));
-        (tx[i], ty[i]) = ((fu[i] - fx0) as f32, (fv[i] - fy0) as f32);
-        // Inside, x0 ≤ w − 2 and y0 ≤ h − 2, so all four corners are in the field.
-        at[i] = if inside[i] { y0 as usize * w + x0 as usize } else { 0 };
-    }
-    let mut corners = [[0f32; CHUNK]; 4];
-    for i in 0..CHUNK {
-        // The four corners in one slice: one bounds check, not four (the field holds at least
-        // two rows, so cell 0's corners are in it too).
-        let q = &field[at[i]..at[i] + w + 2];
-        [corners[0][i], corners[1][i], corners[2][i], corners[3][i]] = [q[0], q[1], q[w], q[w + 1]];
-    }
-    let [v00, v10, v01, v11] = corners;
-    // Every lane is interpolated (a lane outside holds cell 0's corners) and kept where inside:
-    // no branch per lane, and the gradient's scale chosen once for all of them.
-    let (mut value, mut dx, mut dy) = ([0f32; CHUNK], [0f32; CHUNK], [0f32; CHUNK]);
-    for i in 0..CHUNK {
-        (value[i], dx[i], dy[i]) = bilinear_differences([v00[i], v10[i], v01[i], v11[i]], tx[i], ty[i]);
-    }
-    match GradientScale::new(grid.cell_m, inv) {
-        GradientScale::Multiply(r) => {
-            for i in 0..CHUNK {
-                (dx[i], dy[i]) = (dx[i] * r, dy[i] * r);
-            }
+        for i in 0..CHUNK {
+            (m[i], gx[i], gy[i]) = if inside[i] { (value[i], dx[i], dy[i]) } else { (m[i], gx[i], gy[i]) };
         }
-        GradientScale::Divide(s) => {
-            for i in 0..CHUNK {
-                (dx[i], dy[i]) = (dx[i] / s, dy[i] / s);
-            }
-        }
+        inside
     }
-    for i in 0..CHUNK {
-        (m[i], gx[i], gy[i]) = if inside[i] { (value[i], dx[i], dy[i]) } else { (m[i], gx[i], gy[i]) };
-    }
-    inside
 }
 
 #[cfg(test)]

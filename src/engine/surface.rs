@@ -17,7 +17,7 @@
 //! would clear it.
 
 use super::grid::GridSpec;
-use super::layers::{Channel, DeltaBuilder, UNIT, sample_field_lanes};
+use super::layers::{AxisLanes, Channel, DeltaBuilder, FieldLattice, UNIT};
 use super::likelihood::{Beam, Labeler, LrsParams};
 use super::normals::{CHUNK, HitNormal, Lanes, agreement_lanes, on_one_surface};
 use super::raster::{CellWalk, cell_coords};
@@ -90,26 +90,60 @@ pub struct Placement {
 const MAX_STEPS: f64 = 16.0;
 
 /// A scan's hits turned by one angle: their offsets from the scanner and their normals, as
-/// [`agreement_sum`] poses them. A search visits each turn at many shifts; turning the hits once
-/// per turn gives the same bits as turning them at every pose.
+/// [`agreement_sum`] poses them, chunk by chunk. A search visits each turn at many shifts;
+/// turning the hits once per turn gives the same bits as turning them at every pose. It also
+/// visits each shift along one axis with many along the other, and a hit's place on the field's
+/// lattice along x depends on the scanner's x alone: each axis's part is computed once for each
+/// coordinate of the scanner the search asks for (`parts`), the same bits as at every pose.
 #[derive(Clone, Debug)]
 struct Turned {
     turn: f64,
-    rel: Vec<[f64; 2]>,
-    normal: Vec<[f32; 2]>,
+    /// How many hits: the last chunk may hold fewer than [`CHUNK`].
+    len: usize,
+    /// The hits' offsets, per axis and chunk (past the last hit, NaN: outside the grid).
+    rel: [Vec<[f64; CHUNK]>; 2],
+    /// The hits' normals, per axis and chunk (past the last hit, 0).
+    normal: [Vec<[f32; CHUNK]>; 2],
+    /// Per axis, every scanner coordinate asked for so far (its bits), and the hits' parts for
+    /// each in turn, chunk by chunk.
+    coords: [Vec<u64>; 2],
+    parts: [Vec<AxisLanes>; 2],
 }
 
 impl Turned {
     fn new(hits: &[HitNormal], turn: f64) -> Turned {
         let (c, s) = (libm::cos(turn), libm::sin(turn));
-        Turned {
+        let chunks = hits.len().div_ceil(CHUNK);
+        let mut t = Turned {
             turn,
-            rel: hits.iter().map(|h| [c * h.rel[0] - s * h.rel[1], s * h.rel[0] + c * h.rel[1]]).collect(),
-            normal: hits
-                .iter()
-                .map(|h| [(c * h.normal[0] - s * h.normal[1]) as f32, (s * h.normal[0] + c * h.normal[1]) as f32])
-                .collect(),
+            len: hits.len(),
+            rel: std::array::from_fn(|_| vec![[f64::NAN; CHUNK]; chunks]),
+            normal: std::array::from_fn(|_| vec![[0.0; CHUNK]; chunks]),
+            coords: [Vec::new(), Vec::new()],
+            parts: [Vec::new(), Vec::new()],
+        };
+        for (j, h) in hits.iter().enumerate() {
+            let (k, i) = (j / CHUNK, j % CHUNK);
+            t.rel[0][k][i] = c * h.rel[0] - s * h.rel[1];
+            t.rel[1][k][i] = s * h.rel[0] + c * h.rel[1];
+            t.normal[0][k][i] = (c * h.normal[0] - s * h.normal[1]) as f32;
+            t.normal[1][k][i] = (s * h.normal[0] + c * h.normal[1]) as f32;
         }
+        t
+    }
+
+    /// Where in `parts[axis]` the hits posed from a scanner at `at` along that axis begin.
+    fn part(&mut self, lattice: &FieldLattice, axis: usize, at: f64) -> usize {
+        let chunks = self.rel[axis].len();
+        let coords = &mut self.coords[axis];
+        if let Some(i) = coords.iter().position(|bits| *bits == at.to_bits()) {
+            return i * chunks;
+        }
+        coords.push(at.to_bits());
+        // A hit lies at (xy + shift) + r.
+        let parts = &mut self.parts[axis];
+        parts.extend(self.rel[axis].iter().map(|rel| lattice.axis(axis, &rel.map(|r| at + r))));
+        parts.len() - chunks
     }
 }
 
@@ -119,12 +153,20 @@ struct TurnCache<'a> {
     turned: Vec<Turned>,
 }
 
+/// A set of hits turned and posed: what [`agreement_sum`] scores.
+struct Posed<'a> {
+    turned: &'a Turned,
+    x: &'a [AxisLanes],
+    y: &'a [AxisLanes],
+}
+
 impl<'a> TurnCache<'a> {
     fn new(hits: &'a [HitNormal]) -> TurnCache<'a> {
         TurnCache { hits, turned: Vec::new() }
     }
 
-    fn get(&mut self, turn: f64) -> &Turned {
+    /// The hits turned by `turn` about a scanner at `origin` (the pose's, shift included).
+    fn pose(&mut self, lattice: &FieldLattice, turn: f64, origin: [f64; 2]) -> Posed<'_> {
         let i = match self.turned.iter().position(|t| t.turn.to_bits() == turn.to_bits()) {
             Some(i) => i,
             None => {
@@ -132,44 +174,42 @@ impl<'a> TurnCache<'a> {
                 self.turned.len() - 1
             }
         };
-        &self.turned[i]
+        let turned = &mut self.turned[i];
+        let (x, y) = (turned.part(lattice, 0, origin[0]), turned.part(lattice, 1, origin[1]));
+        let turned = &self.turned[i];
+        let chunks = turned.rel[0].len();
+        Posed { turned, x: &turned.parts[0][x..x + chunks], y: &turned.parts[1][y..y + chunks] }
     }
 }
 
-/// The sum of the agreements of the turned hits posed from `origin` (the scanner's position,
-/// shift included) with `field` (M − α over the grid), in hit order (hits outside the grid add
-/// nothing), counting the hits posed into `scored`. After every [`CHUNK`] hits `give_up(sum so
-/// far, hits left)` may end the sum early: then None. The hits of a chunk are looked up and
-/// their agreements evaluated side by side, the same values as one `sample_field` and one
-/// `agreement` call per hit.
+/// The sum of the agreements of the posed hits with `field` (M − α over the grid), in hit order
+/// (hits outside the grid add nothing), counting the hits posed into `scored`. After every
+/// [`CHUNK`] hits `give_up(sum so far, hits left)` may end the sum early: then None. The hits of
+/// a chunk are looked up and their agreements evaluated side by side, the same values as one
+/// `sample_field` and one `agreement` call per hit.
 fn agreement_sum(
-    grid: &GridSpec,
+    lattice: &FieldLattice,
     field: &[f32],
-    hits: &Turned,
-    origin: [f64; 2],
+    hits: &Posed,
     d0_m: f32,
     scored: &mut usize,
     mut give_up: impl FnMut(f32, usize) -> bool,
 ) -> Option<f32> {
     let mut acc = 0.0f32;
-    let mut left = hits.rel.len();
-    for (rels, normals) in hits.rel.chunks(CHUNK).zip(hits.normal.chunks(CHUNK)) {
-        let mut lanes = Lanes::default();
-        // Lanes past the last hit are NaN: outside the grid.
-        let (mut xs, mut ys) = ([f64::NAN; CHUNK], [f64::NAN; CHUNK]);
-        for (i, (r, n)) in rels.iter().zip(normals).enumerate() {
-            (xs[i], ys[i]) = (origin[0] + r[0], origin[1] + r[1]);
-            [lanes.nx[i], lanes.ny[i]] = *n;
-        }
-        let inside = sample_field_lanes(grid, field, (&xs, &ys), &mut lanes.m, &mut lanes.gx, &mut lanes.gy);
+    let mut left = hits.turned.len;
+    let [nx, ny] = &hits.turned.normal;
+    for (k, (x, y)) in hits.x.iter().zip(hits.y).enumerate() {
+        let mut lanes = Lanes { nx: nx[k], ny: ny[k], ..Lanes::default() };
+        let inside = lattice.sample(field, (x, y), &mut lanes.m, &mut lanes.gx, &mut lanes.gy);
         let agreement = agreement_lanes(&lanes, d0_m);
         for (a, inside) in agreement.into_iter().zip(inside) {
             if inside {
                 acc += a;
             }
         }
-        left -= rels.len();
-        *scored += rels.len();
+        let count = left.min(CHUNK);
+        left -= count;
+        *scored += count;
         if left > 0 && give_up(acc, left) {
             return None;
         }
@@ -237,17 +277,18 @@ fn search(
     // exact score and a pose given up on could not have reached the floor. Without a positive
     // β the bound does not hold, and nothing is given up.
     let prunes = prunes && params.beta > 0.0;
-    let mut score_with = |hits: &Turned, shift: [f64; 2], floor: f64| -> Result<(f64, f64), f64> {
-        let (n, turn) = (hits.rel.len() as f64, hits.turn);
+    let lattice = FieldLattice::new(grid, field);
+    let mut score_with = |hits: &mut TurnCache, turn: f64, shift: [f64; 2], floor: f64| -> Result<(f64, f64), f64> {
+        // A hit lies at (xy + shift) + r.
+        let hits = hits.pose(&lattice, turn, [xy[0] + shift[0], xy[1] + shift[1]]);
+        let n = hits.turned.len as f64;
         let log_prior = -(shift[0] * shift[0] + shift[1] * shift[1]) / (2.0 * sigma * sigma)
             - (turn * turn) / (2.0 * params.heading_sigma_rad * params.heading_sigma_rad);
         let score = |a: f64| params.beta * n * (a - 1.0) + log_prior;
         // Each of the n f32 additions rounds by at most half an ulp of a sum no larger than n.
         let slack = 1e-3 + n * n * 1.2e-7;
         let mut bound = f64::NAN;
-        // A hit lies at (xy + shift) + r.
-        let origin = [xy[0] + shift[0], xy[1] + shift[1]];
-        let acc = agreement_sum(grid, field, hits, origin, d0, &mut scored, |acc, left| {
+        let acc = agreement_sum(&lattice, field, &hits, d0, &mut scored, |acc, left| {
             let most = acc as f64 + left as f64 * (1.0 + 1e-4) + slack;
             bound = score(most / n);
             prunes && bound < floor
@@ -269,7 +310,7 @@ fn search(
     };
     // Each coarse pose with its log posterior, or the bound below the best so far that ended it.
     let mut coarse: Vec<([f64; 2], f64, Result<f64, f64>)> = Vec::new();
-    let mut centre = ([0.0, 0.0], 0.0, exact(score_with(coarse_hits.get(0.0), [0.0, 0.0], f64::NEG_INFINITY)));
+    let mut centre = ([0.0, 0.0], 0.0, exact(score_with(&mut coarse_hits, 0.0, [0.0, 0.0], f64::NEG_INFINITY)));
     let unmoved = centre;
     // The same pose, bit for bit, scores the same: the first pose's score is not computed again.
     let same = |a: ([f64; 2], f64), b: ([f64; 2], f64)| {
@@ -281,7 +322,7 @@ fn search(
                 let s = if same(([dx, dy], dt), (unmoved.0, unmoved.1)) {
                     Ok(unmoved.2)
                 } else {
-                    score_with(coarse_hits.get(dt), [dx, dy], centre.2.0)
+                    score_with(&mut coarse_hits, dt, [dx, dy], centre.2.0)
                 };
                 coarse.push(([dx, dy], dt, s.map(|s| s.0)));
                 if let Ok(s) = s
@@ -293,7 +334,7 @@ fn search(
         }
     }
     let (fine, fine_turn) = (coarse_step / 4.0, params.coarse_turn_rad / 3.0);
-    let mut best = (centre.0, centre.1, exact(score_with(fine_hits.get(centre.1), centre.0, f64::NEG_INFINITY)));
+    let mut best = (centre.0, centre.1, exact(score_with(&mut fine_hits, centre.1, centre.0, f64::NEG_INFINITY)));
     for i in -2..=2 {
         for j in -2..=2 {
             for t in -1..=1 {
@@ -303,7 +344,7 @@ fn search(
                 if same((shift, turn), (centre.0, centre.1)) {
                     continue;
                 }
-                if let Ok(s) = score_with(fine_hits.get(turn), shift, best.2.0)
+                if let Ok(s) = score_with(&mut fine_hits, turn, shift, best.2.0)
                     && s.0 > best.2.0
                 {
                     best = (shift, turn, s);
@@ -338,7 +379,7 @@ fn search(
         let floor = strongest.map_or(f64::NEG_INFINITY, |(_, u)| if u.is_nan() { f64::NEG_INFINITY } else { u });
         if far(&s)
             && bound >= floor
-            && let Ok((v, _)) = score_with(coarse_hits.get(t), s, floor)
+            && let Ok((v, _)) = score_with(&mut coarse_hits, t, s, floor)
             && stronger(i, v, strongest)
         {
             strongest = Some((i, v));
@@ -346,7 +387,7 @@ fn search(
     }
     let rival = strongest.map_or(f64::NEG_INFINITY, |(i, _)| {
         let (s, t, _) = coarse[i];
-        exact(score_with(fine_hits.get(t), s, f64::NEG_INFINITY)).0
+        exact(score_with(&mut fine_hits, t, s, f64::NEG_INFINITY)).0
     });
     let margin = log_post - rival;
     let placed = (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement));
