@@ -131,8 +131,18 @@ impl Ranges {
         !ranges.raw || ranges.all(f32::is_finite)
     }
 
+    /// The ranges in beam order: the values of [`Ranges::iter`], in one loop over the bytes.
     pub fn to_vec(&self) -> Vec<f32> {
-        self.iter().collect()
+        let mut it = self.iter();
+        if it.raw {
+            return it.collect();
+        }
+        let mut out = Vec::with_capacity(self.len);
+        for _ in 0..self.len {
+            let Some(r) = it.next_millimetres() else { break };
+            out.push(r);
+        }
+        out
     }
 
     /// The encoding, as the bundle stores it.
@@ -188,20 +198,10 @@ pub struct RangesIter<'a> {
     left: usize,
 }
 
-impl Iterator for RangesIter<'_> {
-    type Item = f32;
-
-    #[inline]
-    fn next(&mut self) -> Option<f32> {
-        if self.left == 0 {
-            return None;
-        }
-        self.left -= 1;
-        if self.raw {
-            let (b, rest) = self.bytes.split_first_chunk::<4>()?;
-            self.bytes = rest;
-            return Some(f32::from_le_bytes(*b));
-        }
+impl RangesIter<'_> {
+    /// The next range of an encoding in millimetres.
+    #[inline(always)]
+    fn next_millimetres(&mut self) -> Option<f32> {
         // One-byte varints (differences of less than 64 mm) are the common case.
         let z = match self.bytes.split_first() {
             Some((&b, rest)) if b < 0x80 => {
@@ -217,6 +217,24 @@ impl Iterator for RangesIter<'_> {
         };
         self.mm = self.mm.wrapping_add(unzigzag(z));
         Some((self.mm as f64 / 1000.0) as f32)
+    }
+}
+
+impl Iterator for RangesIter<'_> {
+    type Item = f32;
+
+    #[inline]
+    fn next(&mut self) -> Option<f32> {
+        if self.left == 0 {
+            return None;
+        }
+        self.left -= 1;
+        if self.raw {
+            let (b, rest) = self.bytes.split_first_chunk::<4>()?;
+            self.bytes = rest;
+            return Some(f32::from_le_bytes(*b));
+        }
+        self.next_millimetres()
     }
 
     fn size_hint(&self) -> (usize, Option<usize>) {

@@ -65,20 +65,21 @@ pub enum Beam {
 impl LrsParams {
     pub fn classify(&self, range_m: f32) -> Beam {
         let r = range_m as f64;
-        if !r.is_finite() {
-            Beam::Invalid
-        } else if r <= 0.0 {
-            // 0 (or less) is how a scanner, and the simulator, log "no return" (docs/formats.md).
-            Beam::Clear
-        } else {
+        // The common case first, with the comparisons of `surface_m`: a return within reach.
+        if r > 0.0 && r < self.reach_m {
             // A range is an f32: one logged as R_L itself (10.1 m) reads as the f32 nearest it,
             // which may lie just past R_L as an f64, and is a surface at R_L all the same.
-            match self.surface_m(range_m) {
-                Some(r) if r <= self.max_range_m || range_m <= self.max_range_m as f32 => {
-                    Beam::Hit(r.min(self.max_range_m))
-                }
-                _ => Beam::Clear,
+            if r <= self.max_range_m || range_m <= self.max_range_m as f32 {
+                Beam::Hit(r.min(self.max_range_m))
+            } else {
+                Beam::Clear
             }
+        } else if r.is_finite() {
+            // 0 (or less) is how a scanner, and the simulator, log "no return" (docs/formats.md);
+            // a return at or beyond the reach is none either.
+            Beam::Clear
+        } else {
+            Beam::Invalid
         }
     }
 
@@ -648,6 +649,7 @@ pub(crate) mod tests {
         assert_eq!(LRS.classify(-1.0), Beam::Clear);
         assert_eq!(LRS.classify(30.0), Beam::Clear);
         assert_eq!(LRS.classify(f32::INFINITY), Beam::Invalid);
+        assert_eq!(LRS.classify(f32::NEG_INFINITY), Beam::Invalid);
         assert_eq!(LRS.classify(f32::NAN), Beam::Invalid);
     }
 }

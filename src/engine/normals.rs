@@ -56,29 +56,30 @@ pub struct NormalCandidates {
 impl NormalCandidates {
     pub fn new(scan: &Scan, lrs: &LrsParams) -> NormalCandidates {
         let ranges = scan.ranges_m.to_vec();
-        // Each beam's surface within R_L, classified once.
-        let hits: Vec<Option<f64>> = ranges
-            .iter()
-            .map(|&r| match lrs.classify(r) {
-                Beam::Hit(r) => Some(r),
-                _ => None,
-            })
-            .collect();
         // Beams with a hit on either side and no depth jump, and whether their neighbours are
         // surely distinct: two beam steps apart, |b − a| ≥ 2·min(r_a, r_b)·sin(step), which is
         // at least 1.8·min(r)·step for a step up to 0.75 rad; with min(r)·step ≥ 1e-6 m that is
         // far above the 1e-9 m the definition tests (the points carry rounding of about
         // 1e-15 m).
         let step = scan.angle_step_rad.abs();
-        let mut beams = Vec::with_capacity(hits.len());
+        let mut beams = Vec::with_capacity(ranges.len());
         let mut resolved = step.is_finite() && step <= 0.75;
-        for (j, w) in hits.windows(3).enumerate() {
-            let (Some(ra), Some(r), Some(rb)) = (w[0], w[1], w[2]) else { continue };
-            if !on_one_surface(r, ra, rb) {
-                continue;
+        // Each beam's surface within R_L, classified once as the three beams around a
+        // candidate move along the scan.
+        let hit = |r: f32| match lrs.classify(r) {
+            Beam::Hit(r) => Some(r),
+            _ => None,
+        };
+        let (mut before, mut here) = (None, None);
+        for (j, &r) in ranges.iter().enumerate() {
+            let next = hit(r);
+            if let (Some(ra), Some(r), Some(rb)) = (before, here, next)
+                && on_one_surface(r, ra, rb)
+            {
+                resolved &= ra.min(rb) * step >= 1e-6;
+                beams.push((j - 1, r, ra, rb));
             }
-            resolved &= ra.min(rb) * step >= 1e-6;
-            beams.push((j + 1, r, ra, rb));
+            (before, here) = (here, next);
         }
         NormalCandidates { ranges, beams, resolved }
     }

@@ -410,7 +410,7 @@ pub fn vote_scan(
     delta: &mut DeltaBuilder,
 ) {
     let grid = labeler.grid;
-    let ranges: Vec<f32> = scan.ranges_m.iter().collect();
+    let ranges = scan.ranges_m.to_vec();
     // Each beam's direction, once: a hit's point and its neighbours' use the same ones.
     let dirs: Vec<[f64; 2]> = (0..ranges.len())
         .map(|j| {
