@@ -657,7 +657,7 @@ fn vertical_span(used: &[(&[f32], &Kernel)], w: usize, h: usize, y: usize, lo: u
 
 /// [`pow2_reciprocal`] in f32.
 #[inline]
-fn pow2_reciprocal_f32(s: f32) -> Option<f32> {
+pub(crate) fn pow2_reciprocal_f32(s: f32) -> Option<f32> {
     let bits = s.to_bits();
     let exp = bits >> 23;
     (bits & ((1u32 << 23) - 1) == 0 && (1..=253).contains(&exp)).then(|| f32::from_bits((254 - exp) << 23))

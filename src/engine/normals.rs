@@ -9,6 +9,7 @@
 //! measured in metres so it does not depend on the scale of the weights), times the unit
 //! gradient. The agreement of one hit is then φ(d)·cos(angle between the normals) ∈ [−1, 1].
 
+use super::layers::pow2_reciprocal_f32;
 use super::likelihood::{Beam, LrsParams};
 use crate::drill::Scan;
 
@@ -200,13 +201,21 @@ pub fn agreement_lanes(l: &Lanes, d0_m: f32) -> [f32; CHUNK] {
     let two_d0_sq = 2.0 * d0_m * d0_m;
     // One operation per loop: so the compiler keeps each in vector registers.
     let gn: [f32; CHUNK] = std::array::from_fn(|i| (l.gx[i] * l.gx[i] + l.gy[i] * l.gy[i]).sqrt());
-    let mut x = [0f32; CHUNK];
-    for i in 0..CHUNK {
+    let d2: [f32; CHUNK] = std::array::from_fn(|i| {
         let d = l.m[i] / gn[i];
-        let v = -d * d / two_d0_sq;
+        -d * d
+    });
+    // Dividing by a power of two is multiplying by its reciprocal, the same bits (both round the
+    // same exact quotient once) at a fraction of a division's time; 2·d₀² is one for the
+    // default d₀ of 1 m.
+    let mut x = match pow2_reciprocal_f32(two_d0_sq) {
+        Some(r) => d2.map(|v| v * r),
+        None => d2.map(|v| v / two_d0_sq),
+    };
+    for (x, &gn) in x.iter_mut().zip(&gn) {
         // A flat lane's agreement is 0 whatever its exponential: give it one off libm's
         // special paths, which would send the whole chunk there.
-        x[i] = if gn[i] < 1e-6 { -1.0 } else { v };
+        *x = if gn < 1e-6 { -1.0 } else { *x };
     }
     expf_chunk(&mut x);
     let dot: [f32; CHUNK] = std::array::from_fn(|i| l.gx[i] * l.nx[i] + l.gy[i] * l.ny[i]);
@@ -420,21 +429,24 @@ mod tests {
                     })
                     .collect();
             let n: Vec<[f32; 2]> = (0..k).map(|_| [rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32]).collect();
-            // A chunk at a time, the last one partly filled, as the callers do.
-            let mut out = Vec::new();
-            for base in (0..k).step_by(CHUNK) {
-                let len = (k - base).min(CHUNK);
-                let mut lanes = Lanes::default();
-                for i in 0..len {
-                    lanes.m[i] = m[base + i];
-                    [lanes.gx[i], lanes.gy[i]] = g[base + i];
-                    [lanes.nx[i], lanes.ny[i]] = n[base + i];
+            // A chunk at a time, the last one partly filled, as the callers do; with d₀ whose
+            // 2·d₀² is a power of two (1 m, 0.5 m) and not.
+            for d0 in [1.5f32, 1.0, 0.5, 0.7] {
+                let mut out = Vec::new();
+                for base in (0..k).step_by(CHUNK) {
+                    let len = (k - base).min(CHUNK);
+                    let mut lanes = Lanes::default();
+                    for i in 0..len {
+                        lanes.m[i] = m[base + i];
+                        [lanes.gx[i], lanes.gy[i]] = g[base + i];
+                        [lanes.nx[i], lanes.ny[i]] = n[base + i];
+                    }
+                    out.extend_from_slice(&agreement_lanes(&lanes, d0)[..len]);
                 }
-                out.extend_from_slice(&agreement_lanes(&lanes, 1.5)[..len]);
-            }
-            assert_eq!(out.len(), k);
-            for i in 0..k {
-                assert_eq!(out[i].to_bits(), agreement(m[i], g[i], n[i], 1.5).to_bits(), "hit {i} of {k}");
+                assert_eq!(out.len(), k);
+                for i in 0..k {
+                    assert_eq!(out[i].to_bits(), agreement(m[i], g[i], n[i], d0).to_bits(), "hit {i} of {k}, d0 {d0}");
+                }
             }
         }
     }
