@@ -119,8 +119,10 @@ impl Turned {
             len: hits.len(),
             rel: std::array::from_fn(|_| vec![[f64::NAN; CHUNK]; chunks]),
             normal: std::array::from_fn(|_| vec![[0.0; CHUNK]; chunks]),
-            coords: [Vec::new(), Vec::new()],
-            parts: [Vec::new(), Vec::new()],
+            // Room for the coordinates a search asks for of one turn: the coarse pass's seven
+            // shifts an axis by default, the fine pass's five and the rival's (more only grow).
+            coords: std::array::from_fn(|_| Vec::with_capacity(8)),
+            parts: std::array::from_fn(|_| Vec::with_capacity(8 * chunks)),
         };
         for (j, h) in hits.iter().enumerate() {
             let (k, i) = (j / CHUNK, j % CHUNK);
