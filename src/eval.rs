@@ -142,7 +142,11 @@ pub fn path_obstructed(grid: &GridSpec, map: &[CellClass], path: &[[f64; 2]], ru
     for seg in path.windows(2) {
         let (a, b) = (seg[0], seg[1]);
         let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
-        let steps = (len / rule.step_m).ceil().max(1.0) as usize;
+        // Samples at most a quarter of a cell apart, and no closer than the rule's step: for cells
+        // of 1 m or less the rule decides, and on a grid of larger cells a path still takes four
+        // samples a cell, not billions (cells of 10⁹ m and a path of 10¹⁵ m would take 4·10⁹).
+        let step = rule.step_m.max(grid.cell_m / 4.0);
+        let steps = (len / step).ceil().max(1.0) as usize;
         // Samples off the grid are never blocked: they only end a run. Only the samples near the
         // grid are looked at, so a truth path that runs far beyond the site costs what its part
         // on the site does; the samples skipped lie more than a cell outside, and end any run.
@@ -482,6 +486,20 @@ mod tests {
         edge[grid.index(0, 7)] = CellClass::Obstacle;
         let back = street(vec![[1e9, 7.0], [9.5, 7.0], [1e9, 7.0], [-1e9, 7.0]]);
         assert_eq!(path_recognition(&grid, &edge, &back, &rule), 1.0);
+    }
+
+    #[test]
+    fn a_path_through_huge_cells_takes_a_few_samples_a_cell() {
+        // The street again on cells of 10⁹ m, walked from 10¹⁵ m west to 10¹⁵ m east: the same
+        // verdicts, from four samples a cell (at the rule's 0.25 m it would take 8·10¹⁵).
+        let c = 1e9;
+        let grid = GridSpec::covering(Bounds { min_x: 0.0, min_y: 0.0, max_x: 10.0 * c, max_y: 10.0 * c }, c).unwrap();
+        let long = Truth { obstacles: vec![], paths: vec![vec![[-1e15, 7.5 * c], [1e15, 7.5 * c]]] };
+        let mut m = vec![CellClass::Movable; grid.len()];
+        let rule = PathRule::default();
+        assert_eq!(path_recognition(&grid, &m, &long, &rule), 1.0);
+        m[grid.index(4, 7)] = CellClass::Obstacle;
+        assert_eq!(path_recognition(&grid, &m, &long, &rule), 0.0);
     }
 
     #[test]

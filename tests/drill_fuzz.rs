@@ -5,7 +5,8 @@
 //! the engine cannot hold must be refused with an error instead.
 //!
 //! Found this way: a `pdr_sigma_m` of 2³² (the kernel's taps alone were 103 GB) and a truth path
-//! out to x = −10⁹ (billions of samples along it). A longer hunt:
+//! out to x = −10⁹ (billions of samples along it), and cells of 10⁹ m with a truth path out to
+//! x = 10¹⁵ (billions of samples on the grid, sampled every 0.25 m). A longer hunt:
 //! `PROPTEST_CASES=500 cargo test --release --no-default-features --test drill_fuzz`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
