@@ -218,6 +218,36 @@ impl Labeler {
         obstacle_to_range: bool,
         channels: (Channel, Channel),
     ) {
+        self.label_beams(scan, scan.ranges_m.iter(), xy, yaw_rad, lrs, obstacle_to_range, channels);
+    }
+
+    /// [`Labeler::label_scan`] with the scan's ranges already decoded (`ranges`, as
+    /// `scan.ranges_m` holds them): the same labels.
+    #[allow(clippy::too_many_arguments)]
+    pub fn label_decoded_scan(
+        &mut self,
+        scan: &Scan,
+        ranges: &[f32],
+        xy: [f64; 2],
+        yaw_rad: f64,
+        lrs: &LrsParams,
+        obstacle_to_range: bool,
+        channels: (Channel, Channel),
+    ) {
+        self.label_beams(scan, ranges.iter().copied(), xy, yaw_rad, lrs, obstacle_to_range, channels);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn label_beams(
+        &mut self,
+        scan: &Scan,
+        ranges: impl Iterator<Item = f32>,
+        xy: [f64; 2],
+        yaw_rad: f64,
+        lrs: &LrsParams,
+        obstacle_to_range: bool,
+        channels: (Channel, Channel),
+    ) {
         let mut dirs = std::mem::take(&mut self.dirs);
         self.beams.directions(scan, yaw_rad, &mut dirs);
         let grid = self.grid;
@@ -232,7 +262,7 @@ impl Labeler {
         let (mut lo, mut hi) = (origin, origin);
         // Slices, whose bounds stay in registers past the stores through them.
         let (movable, obstacle) = (self.scan_movable.as_mut_slice(), self.scan_obstacle.as_mut_slice());
-        for (range, d) in scan.ranges_m.iter().zip(&dirs) {
+        for (range, d) in ranges.zip(&dirs) {
             let hit = match lrs.classify(range) {
                 Beam::Invalid => continue,
                 Beam::Clear => f64::INFINITY,
@@ -356,11 +386,13 @@ pub fn channels_for(indoor: bool, sigma_m: f64, kernels: &KernelBank) -> (Channe
     }
 }
 
-/// Labels one node's position+LRS log of one window (steps (1) and (2)).
+/// Labels one node's position+LRS log of one window (steps (1) and (2)). `decoded` is one of
+/// its scans (an index into `scans`) with its ranges decoded already, if the caller has them.
 #[allow(clippy::too_many_arguments)]
 pub fn label_node_window(
     labeler: &mut Labeler,
     scans: &[Scan],
+    decoded: Option<(usize, &[f32])>,
     poses: &[ScanPose],
     previous: Option<&PositionLog>,
     current: Option<&PositionLog>,
@@ -383,7 +415,12 @@ pub fn label_node_window(
             }
             let Some(scan) = scans.get(pose.scan) else { continue };
             let ch = flag(pose.indoor, pose.sigma_m);
-            labeler.label_scan(scan, pose.xy, pose.yaw_rad, lrs, rules.obstacle_to_range, ch);
+            match decoded {
+                Some((i, ranges)) if i == pose.scan && ranges.len() == scan.ranges_m.len() => {
+                    labeler.label_decoded_scan(scan, ranges, pose.xy, pose.yaw_rad, lrs, rules.obstacle_to_range, ch)
+                }
+                _ => labeler.label_scan(scan, pose.xy, pose.yaw_rad, lrs, rules.obstacle_to_range, ch),
+            }
         }
     }
     if rules.trajectories
@@ -604,6 +641,11 @@ pub(crate) mod tests {
                 whole.scan_movable.iter().chain(&whole.scan_obstacle).all(|&m| m == 0),
                 "marks left after the scan ({xy:?}, {yaw})"
             );
+            // The same scan from its ranges decoded already: the same labels in the same order.
+            let mut decoded = Labeler::new(grid);
+            decoded.begin_log();
+            decoded.label_decoded_scan(&scan, &ranges, xy, yaw, &LRS, to_range, CHANNELS);
+            assert_eq!((&decoded.movable, &decoded.obstacle), (&whole.movable, &whole.obstacle));
             let (mut movable, mut obstacle) = (Vec::new(), Vec::new());
             let mut single = Labeler::new(grid);
             for (j, &r) in ranges.iter().enumerate() {

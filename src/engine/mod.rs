@@ -325,6 +325,9 @@ struct PendingWindow {
     out_est: Estimate,
     in_est: Estimate,
     placements: Vec<Placement>,
+    /// The normal candidates of each LRS log's middle scan (as `window.lrs`), whose decoded
+    /// ranges that scan's labels read instead of decoding them again.
+    candidates: Vec<Option<normals::NormalCandidates>>,
     /// The next node whose logs are to be labelled.
     next_node: usize,
 }
@@ -469,11 +472,18 @@ impl Engine {
                 return false;
             }
             let node = pending.next_node;
-            let poses = window.lrs.iter().find(|l| l.node as usize == node).map_or(&[][..], |l| &l.scans[..]);
+            let log = window.lrs.iter().position(|l| l.node as usize == node);
+            let poses = log.map_or(&[][..], |i| &window.lrs[i].scans[..]);
+            // The middle scan's ranges, if the weight filter decoded them for its candidates.
+            let decoded = log.and_then(|i| {
+                let candidates = pending.candidates.get(i)?.as_ref()?;
+                Some((poses.get(poses.len() / 2)?.scan, candidates.ranges()))
+            });
             let previous = self.previous.get(node).and_then(|p| p.as_ref());
             likelihood::label_node_window(
                 &mut self.labeler,
                 &drill.scans,
+                decoded,
                 poses,
                 previous,
                 current.as_ref(),
@@ -558,7 +568,7 @@ impl Engine {
             placements = self.place_scans(drill, window, &candidates, prior, (&w, &wi, shrinkage.as_ref()));
         }
         self.prior = prior_state;
-        PendingWindow { k, out_est, in_est, placements, next_node: 0 }
+        PendingWindow { k, out_est, in_est, placements, candidates, next_node: 0 }
     }
 
     /// The part of a window after its nodes' labels: communication and anti-aliasing labels,
