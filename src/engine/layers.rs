@@ -692,11 +692,17 @@ pub fn sample_field(grid: &GridSpec, field: &[f32], xy: [f64; 2]) -> Option<(f32
 /// cell side when it has one.
 #[inline(always)]
 fn corner_coords(grid: &GridSpec, inv: Option<f64>, [x, y]: [f64; 2]) -> (f64, f64) {
-    let (u, v) = match inv {
-        Some(inv) => ((x - grid.min_x) * inv, (y - grid.min_y) * inv),
-        None => ((x - grid.min_x) / grid.cell_m, (y - grid.min_y) / grid.cell_m),
+    (corner_coord(grid.min_x, grid.cell_m, inv, x), corner_coord(grid.min_y, grid.cell_m, inv, y))
+}
+
+/// One axis of [`corner_coords`]: a coordinate `c` along an axis whose cells start at `min`.
+#[inline(always)]
+fn corner_coord(min: f64, cell_m: f64, inv: Option<f64>, c: f64) -> f64 {
+    let cells = match inv {
+        Some(inv) => (c - min) * inv,
+        None => (c - min) / cell_m,
     };
-    (u - 0.5, v - 0.5)
+    cells - 0.5
 }
 
 /// How a difference of cell values becomes a slope: divided by the cell side, or multiplied by
@@ -814,15 +820,8 @@ impl FieldLattice {
     pub fn axis(&self, axis: usize, coords: &[f64; CHUNK]) -> AxisLanes {
         let min = if axis == 0 { self.grid.min_x } else { self.grid.min_y };
         // One step per loop, the lookups apart: so the compiler keeps the arithmetic in vector
-        // registers. The steps are those of `corner_coords` for one axis.
-        let mut u = [0f64; CHUNK];
-        for (u, &c) in u.iter_mut().zip(coords) {
-            let cells = match self.inv {
-                Some(inv) => (c - min) * inv,
-                None => (c - min) / self.grid.cell_m,
-            };
-            *u = cells - 0.5;
-        }
+        // registers.
+        let u = coords.map(|c| corner_coord(min, self.grid.cell_m, self.inv, c));
         let mut out = AxisLanes { coord: *coords, at: [0; CHUNK], t: [0.0; CHUNK], inside: [false; CHUNK] };
         for (inside, &u) in out.inside.iter_mut().zip(&u) {
             // `&`, not `&&`: side by side rather than a branch after each.

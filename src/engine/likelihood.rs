@@ -66,6 +66,8 @@ impl LrsParams {
     pub fn classify(&self, range_m: f32) -> Beam {
         let r = range_m as f64;
         // The common case first, with the comparisons of `surface_m`: a return within reach.
+        // (Matching on `surface_m` itself costs its finiteness test and its Option on every
+        // beam, 0.05 G instructions on the standard drill.)
         if r > 0.0 && r < self.reach_m {
             // A range is an f32: one logged as R_L itself (10.1 m) reads as the f32 nearest it,
             // which may lie just past R_L as an f64, and is a surface at R_L all the same.

@@ -477,7 +477,7 @@ impl Engine {
             // The middle scan's ranges, if the weight filter decoded them for its candidates.
             let decoded = log.and_then(|i| {
                 let candidates = pending.candidates.get(i)?.as_ref()?;
-                Some((poses.get(poses.len() / 2)?.scan, candidates.ranges()))
+                Some((window.lrs[i].middle()?.scan, candidates.ranges()))
             });
             let previous = self.previous.get(node).and_then(|p| p.as_ref());
             likelihood::label_node_window(
@@ -538,7 +538,7 @@ impl Engine {
                 .lrs
                 .iter()
                 .map(|log| {
-                    let pose = log.scans.get(log.scans.len() / 2)?;
+                    let pose = log.middle()?;
                     Some(normals::NormalCandidates::new(drill.scans.get(pose.scan)?, &self.config.lrs))
                 })
                 .collect()
@@ -627,7 +627,7 @@ impl Engine {
         let (mut out, mut ind) = (Evidence::default(), Evidence::default());
         let per_scan = self.config.filter.hits_per_scan;
         for (log, candidates) in window.lrs.iter().zip(candidates) {
-            let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
+            let Some(pose) = log.middle() else { continue };
             let (Some(scan), Some(candidates)) = (drill.scans.get(pose.scan), candidates) else { continue };
             for h in candidates.normals(scan, pose.yaw_rad, per_scan) {
                 let p = [pose.xy[0] + h.rel[0], pose.xy[1] + h.rel[1]];
@@ -756,7 +756,7 @@ impl Engine {
             if !(window.k + log.node as usize).is_multiple_of(every) {
                 continue;
             }
-            let Some(pose) = log.scans.get(log.scans.len() / 2) else { continue };
+            let Some(pose) = log.middle() else { continue };
             if pose.indoor && !self.rules.indoor {
                 continue;
             }

@@ -120,7 +120,7 @@ impl Turned {
             rel: std::array::from_fn(|_| vec![[f64::NAN; CHUNK]; chunks]),
             normal: std::array::from_fn(|_| vec![[0.0; CHUNK]; chunks]),
             // Room for the coordinates a search asks for of one turn: the coarse pass's seven
-            // shifts an axis by default, the fine pass's five and the rival's (more only grow).
+            // shifts an axis by default, the fine pass's five and the rival's (more make them grow).
             coords: std::array::from_fn(|_| Vec::with_capacity(8)),
             parts: std::array::from_fn(|_| Vec::with_capacity(8 * chunks)),
         };

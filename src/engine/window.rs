@@ -99,6 +99,13 @@ pub struct LrsLog {
     pub scans: Vec<ScanPose>,
 }
 
+impl LrsLog {
+    /// The log's middle scan: the one the weight filter and the placement search score.
+    pub fn middle(&self) -> Option<&ScanPose> {
+        self.scans.get(self.scans.len() / 2)
+    }
+}
+
 /// The logs of one time window.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Window {
