@@ -5,6 +5,17 @@
 # viewer's tests in headless Chromium, and a screenshot of the built site that must show a map.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+# A clean build of everything below takes about NEED_GB of disk under target/. A linker that runs
+# out of room midway dies of a bus error (signal 7) rather than saying so: say it first.
+NEED_GB=8
+mkdir -p target
+FREE_GB=$(( $(df -Pk target | awk 'NR == 2 {print $4}') / 1024 / 1024 ))
+if [ "$FREE_GB" -lt "$NEED_GB" ]; then
+    printf '\033[1m[test] warning:\033[0m %s GB free under %s; a clean build needs about %s GB\n' \
+        "$FREE_GB" "$(pwd)/target" "$NEED_GB" >&2
+fi
+
 bash scripts/setup.sh
 source scripts/env.sh
 
