@@ -260,8 +260,11 @@ impl Labeler {
         let inv = pow2_reciprocal(grid.cell_m);
         let origin = cell_coords_with(&grid, inv, xy);
         let origin_inside = well_inside(&grid, origin);
-        // The box of the beams' ends (in cell coordinates), which holds every cell they cross.
-        let (mut lo, mut hi) = (origin, origin);
+        // Every beam ends within R_L of the scanner (a surface lies at most R_L away): a box
+        // around it, a cell wider for the rounding of the ends, holds every cell they cross.
+        // (No beam crosses more than the grid, whatever R_L.)
+        let reach = (r_l / grid.cell_m).min((grid.width + grid.height) as f64) + 1.0;
+        let (lo, hi) = ([origin[0] - reach, origin[1] - reach], [origin[0] + reach, origin[1] + reach]);
         // Slices, whose bounds stay in registers past the stores through them.
         let (movable, obstacle) = (self.scan_movable.as_mut_slice(), self.scan_obstacle.as_mut_slice());
         for (range, d) in ranges.zip(&dirs) {
@@ -273,8 +276,6 @@ impl Labeler {
             let cut = hit.is_finite() && !obstacle_to_range;
             let end = if cut { hit } else { r_l };
             let b = cell_coords_with(&grid, inv, [xy[0] + d[0] * end, xy[1] + d[1] * end]);
-            lo = [lo[0].min(b[0]), lo[1].min(b[1])];
-            hi = [hi[0].max(b[0]), hi[1].max(b[1])];
             if origin_inside && well_inside(&grid, b) {
                 // Nearly every beam lies inside the grid: the cells of the walk below, taken as
                 // sets a column at a time. Movable: the cells before the surface (all of them to

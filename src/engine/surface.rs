@@ -20,7 +20,7 @@ use super::grid::GridSpec;
 use super::layers::{AxisLanes, Channel, DeltaBuilder, FieldLattice, UNIT};
 use super::likelihood::{Beam, Labeler, LrsParams};
 use super::normals::{CHUNK, HitNormal, Lanes, agreement_lanes, on_one_surface};
-use super::raster::{CellWalk, cell_coords};
+use super::raster::{CellWalk, cell_coords_with, for_each_crossed, pow2_reciprocal, well_inside};
 use crate::drill::{NodeId, Scan};
 use serde::{Deserialize, Serialize};
 
@@ -424,10 +424,21 @@ pub fn vote_scan(
     // "Free" through the cells a beam along `dir` leaves within `len` of the scanner: every cell
     // of the walk to there but the one it ends in, which the walk leaves at its own length (len
     // up to rounding, so that comparing with len would keep that cell about half the time).
-    let origin = cell_coords(&grid, xy);
+    let inv = pow2_reciprocal(grid.cell_m);
+    let origin = cell_coords_with(&grid, inv, xy);
+    let origin_inside = well_inside(&grid, origin);
     let free_run = |labeler: &mut Labeler, dir: [f64; 2], len: f64| {
         if len > 0.0 {
-            let walk = CellWalk::new(&grid, origin, cell_coords(&grid, [xy[0] + dir[0] * len, xy[1] + dir[1] * len]));
+            let b = cell_coords_with(&grid, inv, [xy[0] + dir[0] * len, xy[1] + dir[1] * len]);
+            if origin_inside && well_inside(&grid, b) {
+                // Nearly every run lies inside the grid: the same cells as a set, a column at a
+                // time, as the scan labels take them.
+                for_each_crossed(grid.width, origin, b, false, |cell| {
+                    labeler.label_movable(cell, Channel::SurfaceFree)
+                });
+                return;
+            }
+            let walk = CellWalk::new(&grid, origin, b);
             let end = walk.length_m();
             for (cell, _, exit) in walk {
                 if exit < end {
@@ -515,6 +526,7 @@ pub fn vote_scan(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::raster::cell_coords;
     use crate::rng::Rng;
 
     /// M − α of an L-shaped building on a 60 m × 60 m grid of 1 m cells: a smooth step of the
