@@ -100,20 +100,42 @@ pub struct BeamTable {
 }
 
 impl BeamTable {
-    /// Unit vectors of every beam in the drill frame for a scan at heading `yaw_rad`.
-    pub fn directions(&mut self, scan: &Scan, yaw_rad: f64, out: &mut Vec<[f64; 2]>) {
+    /// Unit vectors of every beam relative to the scanner (the heading 0).
+    pub fn relative(&mut self, scan: &Scan) -> &[[f64; 2]] {
         let key = (scan.angle_min_rad.to_bits(), scan.angle_step_rad.to_bits(), scan.ranges_m.len());
-        let rel = self.tables.entry(key).or_insert_with(|| {
+        self.tables.entry(key).or_insert_with(|| {
             (0..scan.ranges_m.len())
                 .map(|j| {
                     let a = scan.angle_min_rad + j as f64 * scan.angle_step_rad;
                     [libm::cos(a), libm::sin(a)]
                 })
                 .collect()
-        });
-        let (c, s) = (libm::cos(yaw_rad), libm::sin(yaw_rad));
+        })
+    }
+
+    /// Unit vectors of every beam in the drill frame for a scan at heading `yaw_rad`.
+    pub fn directions(&mut self, scan: &Scan, yaw_rad: f64, out: &mut Vec<[f64; 2]>) {
+        let turn = Turn::new(yaw_rad);
         out.clear();
-        out.extend(rel.iter().map(|&[x, y]| [c * x - s * y, s * x + c * y]));
+        out.extend(self.relative(scan).iter().map(|&v| turn.apply(v)));
+    }
+}
+
+/// A heading's rotation, as every user of a scan's beams turns their relative directions.
+#[derive(Clone, Copy, Debug)]
+pub struct Turn {
+    cos: f64,
+    sin: f64,
+}
+
+impl Turn {
+    pub fn new(yaw_rad: f64) -> Turn {
+        Turn { cos: libm::cos(yaw_rad), sin: libm::sin(yaw_rad) }
+    }
+
+    #[inline]
+    pub fn apply(self, [x, y]: [f64; 2]) -> [f64; 2] {
+        [self.cos * x - self.sin * y, self.sin * x + self.cos * y]
     }
 }
 
@@ -152,6 +174,12 @@ impl Labeler {
             beams: BeamTable::default(),
             dirs: Vec::new(),
         }
+    }
+
+    /// The beam directions the scan labels take, for the other users of a scan's beams (the
+    /// surface votes and the scan normals), which take the same ones.
+    pub fn beams(&mut self) -> &mut BeamTable {
+        &mut self.beams
     }
 
     /// Starts a new log: earlier labels no longer count as "already labelled".

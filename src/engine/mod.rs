@@ -629,7 +629,7 @@ impl Engine {
         for (log, candidates) in window.lrs.iter().zip(candidates) {
             let Some(pose) = log.middle() else { continue };
             let (Some(scan), Some(candidates)) = (drill.scans.get(pose.scan), candidates) else { continue };
-            for h in candidates.normals(scan, pose.yaw_rad, per_scan) {
+            for h in candidates.normals(self.labeler.beams().relative(scan), pose.yaw_rad, per_scan) {
                 let p = [pose.xy[0] + h.rel[0], pose.xy[1] + h.rel[1]];
                 let normal = [h.normal[0] as f32, h.normal[1] as f32];
                 let (layers_used, sc, target): (&[Layer], &[f64], &mut Evidence) = if pose.indoor {
@@ -653,7 +653,18 @@ impl Engine {
                     target.hits.push(e);
                 }
             }
-            self.beam_evidence(scan, candidates.ranges(), pose, prior, scales, indoor_scales, &mut out, &mut ind);
+            let rel = self.labeler.beams().relative(scan);
+            Engine::beam_evidence(
+                &self.config,
+                rel,
+                candidates.ranges(),
+                pose,
+                prior,
+                scales,
+                indoor_scales,
+                &mut out,
+                &mut ind,
+            );
         }
         let mut links: Vec<(&window::Link, [f64; 2])> =
             window.comms.iter().flat_map(|c| c.links.iter().map(move |l| (l, c.from))).collect();
@@ -687,11 +698,12 @@ impl Engine {
     }
 
     /// Cells a few beams of a scan passed through (movable) or ended just before (obstacle);
-    /// `ranges` are the scan's, decoded.
+    /// `ranges` are the scan's, decoded, and `rel` its beam directions relative to the scanner
+    /// (`BeamTable::relative`).
     #[allow(clippy::too_many_arguments)]
     fn beam_evidence(
-        &self,
-        scan: &crate::drill::Scan,
+        config: &EngineConfig,
+        rel: &[[f64; 2]],
         ranges: &[f32],
         pose: &window::ScanPose,
         prior: &LayerSet,
@@ -701,27 +713,28 @@ impl Engine {
         ind: &mut Evidence,
     ) {
         let n = ranges.len();
-        let per_scan = self.config.filter.beams_per_scan;
-        if n == 0 || per_scan == 0 || self.config.filter.beam_weight == 0.0 {
+        let per_scan = config.filter.beams_per_scan;
+        if n == 0 || per_scan == 0 || config.filter.beam_weight == 0.0 {
             return;
         }
-        let r_l = self.config.lrs.max_range_m;
-        let grid = self.config.grid;
+        let r_l = config.lrs.max_range_m;
+        let grid = config.grid;
         let (layers_used, sc, target): (&[Layer], &[f64], &mut Evidence) = if pose.indoor {
             (&[Layer::InPo, Layer::InPm], indoor_scales, ind)
         } else {
             (&[Layer::Po, Layer::Pm, Layer::Co, Layer::Cm], scales, out)
         };
         let stride = n.div_ceil(per_scan).max(1);
+        let turn = likelihood::Turn::new(pose.yaw_rad);
         for (j, &range) in ranges.iter().enumerate().skip(stride / 2).step_by(stride) {
-            let samples: &[(f64, bool)] = match self.config.lrs.classify(range) {
+            let samples: &[(f64, bool)] = match config.lrs.classify(range) {
                 likelihood::Beam::Invalid => continue,
                 likelihood::Beam::Clear => &[(0.5 * r_l, false), (0.9 * r_l, false)],
                 likelihood::Beam::Hit(r) if r > 2.0 => &[(0.5 * r, false), (r + 1.0, true)],
                 likelihood::Beam::Hit(r) => &[(r + 1.0, true)],
             };
-            let a = pose.yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-            let u = [libm::cos(a), libm::sin(a)];
+            let Some(&dir) = rel.get(j) else { continue };
+            let u = turn.apply(dir);
             for &(d, obstacle) in samples {
                 let q = [pose.xy[0] + u[0] * d, pose.xy[1] + u[1] * d];
                 if let Some(cell) = grid.index_at(q) {
@@ -762,7 +775,7 @@ impl Engine {
             }
             let Some(scan) = drill.scans.get(pose.scan) else { continue };
             let normals = match candidates.get(i) {
-                Some(Some(c)) => c.normals(scan, pose.yaw_rad, params.hits_per_scan),
+                Some(Some(c)) => c.normals(self.labeler.beams().relative(scan), pose.yaw_rad, params.hits_per_scan),
                 _ => normals::scan_normals(scan, pose.yaw_rad, &self.config.lrs, params.hits_per_scan),
             };
             scans.push((log.node, pose, normals));

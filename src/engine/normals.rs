@@ -10,7 +10,7 @@
 //! gradient. The agreement of one hit is then φ(d)·cos(angle between the normals) ∈ [−1, 1].
 
 use super::layers::pow2_reciprocal_f32;
-use super::likelihood::{Beam, LrsParams};
+use super::likelihood::{Beam, BeamTable, LrsParams, Turn};
 use crate::drill::Scan;
 
 /// A scanned surface point with its normal, relative to the scanner position (drill axes).
@@ -30,7 +30,7 @@ pub fn on_one_surface(r: f64, ra: f64, rb: f64) -> bool {
 /// The normals of a scan's hits, at most `max_count` of them spread evenly over the scan:
 /// [`NormalCandidates::normals`] of the scan's [`NormalCandidates`].
 pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
-    NormalCandidates::new(scan, lrs).normals(scan, yaw_rad, max_count)
+    NormalCandidates::new(scan, lrs).normals(BeamTable::default().relative(scan), yaw_rad, max_count)
 }
 
 /// The beams of a scan that give a normal, found from its ranges once, for callers that take
@@ -40,7 +40,7 @@ pub fn scan_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize
 /// Which beams give a normal depends on the ranges alone (a hit between two hits without a
 /// depth jump), except for the test that the two neighbours are distinct points, which holds
 /// whenever the beams are far enough apart to resolve (checked from the ranges and the beam
-/// step below). Then only the chosen normals and their neighbours need a sine and a cosine:
+/// step below). Then only the chosen normals and their neighbours need turning to the heading:
 /// about 120 beams of a 1081-beam scan instead of all of them. Otherwise every beam is
 /// computed, as the definition says; both give the same normals bit for bit.
 #[derive(Clone, Debug)]
@@ -91,14 +91,16 @@ impl NormalCandidates {
     }
 
     /// The normals of the scan these were found in, turned to heading `yaw_rad`: at most
-    /// `max_count` of them spread evenly over the scan.
-    pub fn normals(&self, scan: &Scan, yaw_rad: f64, max_count: usize) -> Vec<HitNormal> {
+    /// `max_count` of them spread evenly over the scan. `rel` are the scan's beam directions
+    /// relative to the scanner ([`BeamTable::relative`]), turned as the scan labels turn them.
+    pub fn normals(&self, rel: &[[f64; 2]], yaw_rad: f64, max_count: usize) -> Vec<HitNormal> {
+        let turn = Turn::new(yaw_rad);
         let point = |j: usize, r: f64| {
-            let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-            [r * libm::cos(a), r * libm::sin(a)]
+            let d = turn.apply(*rel.get(j)?);
+            Some([r * d[0], r * d[1]])
         };
         let normal = |&(j, r, ra, rb): &(usize, f64, f64, f64)| -> Option<HitNormal> {
-            let (p, a, b) = (point(j, r), point(j - 1, ra), point(j + 1, rb));
+            let (p, a, b) = (point(j, r)?, point(j - 1, ra)?, point(j + 1, rb)?);
             let t = [b[0] - a[0], b[1] - a[1]];
             let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
             if len < 1e-9 {
@@ -308,16 +310,19 @@ mod tests {
         assert_eq!(scan_normals(&scan, 0.0, &lrs, 10).len(), 10);
     }
 
-    /// The normals as first written (every beam's point computed): what the lazy version must
-    /// reproduce bit for bit.
+    /// The normals as first written (every beam's point computed, its direction relative to
+    /// the scanner turned to the heading as the scan labels turn it): what the lazy version
+    /// must reproduce bit for bit.
     fn plain_normals(scan: &Scan, yaw_rad: f64, lrs: &LrsParams, max_count: usize) -> Vec<HitNormal> {
         let ranges = scan.ranges_m.to_vec();
         let n = ranges.len();
+        let (c, s) = (libm::cos(yaw_rad), libm::sin(yaw_rad));
         let hits: Vec<Option<(f64, [f64; 2])>> = (0..n)
             .map(|j| match lrs.classify(ranges[j]) {
                 Beam::Hit(r) => {
-                    let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-                    Some((r, [r * libm::cos(a), r * libm::sin(a)]))
+                    let a = scan.angle_min_rad + j as f64 * scan.angle_step_rad;
+                    let (x, y) = (libm::cos(a), libm::sin(a));
+                    Some((r, [r * (c * x - s * y), r * (s * x + c * y)]))
                 }
                 _ => None,
             })

@@ -413,13 +413,10 @@ pub fn vote_scan(
 ) {
     let grid = labeler.grid;
     let ranges = scan.ranges_m.to_vec();
-    // Each beam's direction, once: a hit's point and its neighbours' use the same ones.
-    let dirs: Vec<[f64; 2]> = (0..ranges.len())
-        .map(|j| {
-            let a = yaw_rad + scan.angle_min_rad + j as f64 * scan.angle_step_rad;
-            [libm::cos(a), libm::sin(a)]
-        })
-        .collect();
+    // Each beam's direction, once, as the scan labels take them: a hit's point and its
+    // neighbours' use the same ones.
+    let mut dirs = Vec::with_capacity(ranges.len());
+    labeler.beams().directions(scan, yaw_rad, &mut dirs);
     let point = |j: usize, r: f64| [xy[0] + r * dirs[j][0], xy[1] + r * dirs[j][1]];
     // "Free" through the cells a beam along `dir` leaves within `len` of the scanner: every cell
     // of the walk to there but the one it ends in, which the walk leaves at its own length (len
