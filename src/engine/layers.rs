@@ -557,7 +557,7 @@ impl LayerCache {
                 );
             }
         }
-        let mut active: Vec<(usize, usize)> = Vec::new();
+        let mut active = ColumnSet::new(w);
         for layer in Layer::ALL {
             let channels: Vec<usize> = (0..4 + 2 * INDOOR_BINS)
                 .filter(|&c| matches!(Channel::from_index(c), Channel::Layer(l, _) if l == layer))
@@ -596,26 +596,86 @@ impl LayerCache {
                 while begin < end && changed[begin].0 + r_max < y {
                     begin += 1;
                 }
-                active.clear();
-                active.extend(changed[begin..end].iter().filter(|s| s.0.abs_diff(y) <= s.3).map(|s| (s.1, s.2)));
-                if active.is_empty() {
-                    continue;
+                // The columns of the spans that reach row y, in runs of neighbouring columns.
+                for s in changed[begin..end].iter().filter(|s| s.0.abs_diff(y) <= s.3) {
+                    active.insert(s.1, s.2);
                 }
-                active.sort_unstable();
-                let mut run = active[0];
-                for i in 1..=active.len() {
-                    match active.get(i) {
-                        Some(&(lo, hi)) if lo <= run.1 + 1 => run.1 = run.1.max(hi),
-                        next => {
-                            vertical_span(&used, w, h, y, run.0, run.1, &mut out[y * w..(y + 1) * w]);
-                            if let Some(&n) = next {
-                                run = n;
-                            }
+                active.drain_runs(|lo, hi| vertical_span(&used, w, h, y, lo, hi, &mut out[y * w..(y + 1) * w]));
+            }
+        }
+    }
+}
+
+/// A set of a row's columns, a bit each, taken out as runs of neighbouring columns: the union
+/// of the spans put in, in the order of their columns, without sorting them.
+#[derive(Debug)]
+struct ColumnSet {
+    words: Vec<u64>,
+    /// The words that may hold a column, first..last (empty when first > last).
+    first: usize,
+    last: usize,
+}
+
+impl ColumnSet {
+    fn new(columns: usize) -> ColumnSet {
+        ColumnSet { words: vec![0; columns.div_ceil(64)], first: usize::MAX, last: 0 }
+    }
+
+    /// Adds columns lo..=hi (lo ≤ hi, below the width).
+    fn insert(&mut self, lo: usize, hi: usize) {
+        let (a, b) = (lo / 64, hi / 64);
+        let from = |bit: usize| u64::MAX << (bit % 64);
+        let upto = |bit: usize| u64::MAX >> (63 - bit % 64);
+        if a == b {
+            self.words[a] |= from(lo) & upto(hi);
+        } else {
+            self.words[a] |= from(lo);
+            self.words[a + 1..b].fill(u64::MAX);
+            self.words[b] |= upto(hi);
+        }
+        self.first = self.first.min(a);
+        self.last = self.last.max(b);
+    }
+
+    /// Calls `f(lo, hi)` for each run of neighbouring columns lo..=hi, lowest first, and
+    /// empties the set.
+    fn drain_runs(&mut self, mut f: impl FnMut(usize, usize)) {
+        let mut start: Option<usize> = None;
+        let mut word = self.first;
+        while word <= self.last && word < self.words.len() {
+            let mut bits = std::mem::take(&mut self.words[word]);
+            let base = word * 64;
+            let mut at = 0;
+            // Runs within the word, each as an end of ones after zeros (or a run that goes on).
+            while at < 64 {
+                match start {
+                    None => {
+                        if bits == 0 {
+                            break;
                         }
+                        let zeros = bits.trailing_zeros() as usize;
+                        start = Some(base + at + zeros);
+                        bits >>= zeros;
+                        at += zeros;
+                    }
+                    Some(lo) => {
+                        let ones = (!bits).trailing_zeros() as usize;
+                        at += ones;
+                        if at >= 64 {
+                            break;
+                        }
+                        f(lo, base + at - 1);
+                        start = None;
+                        bits >>= ones;
                     }
                 }
             }
+            word += 1;
         }
+        if let Some(lo) = start {
+            f(lo, word * 64 - 1);
+        }
+        (self.first, self.last) = (usize::MAX, 0);
     }
 }
 
@@ -901,6 +961,42 @@ impl FieldLattice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_column_set_gives_the_union_of_its_spans_as_runs() {
+        // Rows narrower than a word, of one word exactly, and of several; spans within a word,
+        // across words and to either edge, touching and overlapping, and none.
+        let mut rng = crate::rng::Rng::new(11);
+        for case in 0..3000 {
+            let w = [1, 63, 64, 65, 128, 130, 300][case % 7];
+            let mut set = ColumnSet::new(w);
+            // The set is reused, as rows reuse it.
+            for _ in 0..3 {
+                let mut want = vec![false; w];
+                for _ in 0..rng.below(12) {
+                    let (a, b) = (rng.below(w), if rng.chance(0.5) { rng.below(w) } else { w - 1 });
+                    let (lo, hi) = (a.min(b), a.max(b));
+                    set.insert(lo, hi);
+                    want[lo..=hi].fill(true);
+                }
+                let mut runs = Vec::new();
+                set.drain_runs(|lo, hi| runs.push((lo, hi)));
+                let mut expected = Vec::new();
+                let mut x = 0;
+                while x < w {
+                    if want[x] {
+                        let lo = x;
+                        while x + 1 < w && want[x + 1] {
+                            x += 1;
+                        }
+                        expected.push((lo, x));
+                    }
+                    x += 1;
+                }
+                assert_eq!(runs, expected, "case {case}, width {w}");
+            }
+        }
+    }
 
     #[test]
     fn kernels_wider_than_the_engine_builds_are_refused_by_name() {
