@@ -288,11 +288,6 @@ impl Labeler {
         let inv = pow2_reciprocal(grid.cell_m);
         let origin = cell_coords_with(&grid, inv, xy);
         let origin_inside = well_inside(&grid, origin);
-        // Every beam ends within R_L of the scanner (a surface lies at most R_L away): a box
-        // around it, a cell wider for the rounding of the ends, holds every cell they cross.
-        // (No beam crosses more than the grid, whatever R_L.)
-        let reach = (r_l / grid.cell_m).min((grid.width + grid.height) as f64) + 1.0;
-        let (lo, hi) = ([origin[0] - reach, origin[1] - reach], [origin[0] + reach, origin[1] + reach]);
         // Slices, whose bounds stay in registers past the stores through them.
         let (movable, obstacle) = (self.scan_movable.as_mut_slice(), self.scan_obstacle.as_mut_slice());
         for (range, d) in ranges.zip(&dirs) {
@@ -363,16 +358,26 @@ impl Labeler {
             }
         }
         self.dirs = dirs;
-        self.collect_scan(lo, hi, channels);
+        self.collect_scan(origin, r_l, channels);
     }
 
-    /// Labels the cells the scan's walks marked, and clears the marks. Every crossed cell lies
-    /// in the box [lo, hi] of the walks' ends, widened by a cell for the rounding of the walks'
-    /// rows (the cells are those of the walks, whose columns and rows run from one end's to the
-    /// other's); outside the grid there is nothing to collect. A scan's obstacle labels are all
-    /// a full UNIT, so a cell already labelled in this log keeps what it has.
-    fn collect_scan(&mut self, lo: [f64; 2], hi: [f64; 2], (obstacle_ch, movable_ch): (Channel, Channel)) {
+    /// The marks of the cells a scan's walks cross movable, for [`Labeler::collect_scan`]: all
+    /// 0 between scans.
+    pub fn movable_marks(&mut self) -> &mut [u8] {
+        &mut self.scan_movable
+    }
+
+    /// Labels the cells a scan's walks marked, and clears the marks, for walks from `origin` (in
+    /// cell coordinates) that end within `r_l` of it. Every cell they cross lies in the box of
+    /// their ends, so within r_l of the origin and a cell for the rounding of the ends, widened
+    /// by a cell for the rounding of the walks' rows (the cells are those of the walks, whose
+    /// columns and rows run from one end's to the other's; no walk crosses more than the grid,
+    /// whatever r_l); outside the grid there is nothing to collect. A scan's obstacle labels are
+    /// all a full UNIT, so a cell already labelled in this log keeps what it has.
+    pub fn collect_scan(&mut self, origin: [f64; 2], r_l: f64, (obstacle_ch, movable_ch): (Channel, Channel)) {
         let grid = self.grid;
+        let reach = (r_l / grid.cell_m).min((grid.width + grid.height) as f64) + 1.0;
+        let (lo, hi) = ([origin[0] - reach, origin[1] - reach], [origin[0] + reach, origin[1] + reach]);
         let span = |lo: f64, hi: f64, cells: usize| {
             // Ends that are not finite cross no cell (the walk of such a segment is empty).
             if !(lo.is_finite() && hi.is_finite()) {

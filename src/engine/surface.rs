@@ -427,19 +427,19 @@ pub fn vote_scan(
     let free_run = |labeler: &mut Labeler, dir: [f64; 2], len: f64| {
         if len > 0.0 {
             let b = cell_coords_with(&grid, inv, [xy[0] + dir[0] * len, xy[1] + dir[1] * len]);
+            // Marked, and labelled once each at the end, as the scan labels do.
+            let marks = labeler.movable_marks();
             if origin_inside && well_inside(&grid, b) {
                 // Nearly every run lies inside the grid: the same cells as a set, a column at a
                 // time, as the scan labels take them.
-                for_each_crossed(grid.width, origin, b, false, |cell| {
-                    labeler.label_movable(cell, Channel::SurfaceFree)
-                });
+                for_each_crossed(grid.width, origin, b, false, |cell| marks[cell] = 1);
                 return;
             }
             let walk = CellWalk::new(&grid, origin, b);
             let end = walk.length_m();
             for (cell, _, exit) in walk {
                 if exit < end {
-                    labeler.label_movable(cell, Channel::SurfaceFree);
+                    marks[cell] = 1;
                 }
             }
         }
@@ -517,6 +517,8 @@ pub fn vote_scan(
             }
         }
     }
+    // Every free run ends within R_L of the scanner.
+    labeler.collect_scan(origin, lrs.max_range_m, (Channel::SurfaceHit, Channel::SurfaceFree));
     labeler.end_log(delta);
 }
 
