@@ -11,8 +11,9 @@
 //! A scan's 1081 beams cross the cells near the scanner over and over (about 10 000 cells
 //! walked for a few hundred labelled at 1 m cells and R_L = 10 m), so the walks only mark the
 //! cells they cross, one store each with no test, and the scan's marks are collected once, in
-//! the box that holds its beams, when the scan is done: the same set of cells as labelling each
-//! crossing, in raster order instead of the walks' (the delta sorts and sums them anyway).
+//! the box R_L around the scanner that holds its beams, when the scan is done: the same set of
+//! cells as labelling each crossing, in raster order instead of the walks' (the delta sorts and
+//! sums them anyway).
 //!
 //! Beams: a range of 0 or less or at or beyond the scanner's reach (no return), or beyond R_L,
 //! labels the whole R_L "movable"; a range that is not finite is no measurement and labels
@@ -177,7 +178,8 @@ impl Labeler {
     }
 
     /// The beam directions the scan labels take, for the other users of a scan's beams (the
-    /// surface votes and the scan normals), which take the same ones.
+    /// surface votes, the scan normals and the weight filter's beam cells), which take the same
+    /// ones.
     pub fn beams(&mut self) -> &mut BeamTable {
         &mut self.beams
     }
@@ -371,13 +373,20 @@ impl Labeler {
     /// cell coordinates) that end within `r_l` of it. Every cell they cross lies in the box of
     /// their ends, so within r_l of the origin and a cell for the rounding of the ends, widened
     /// by a cell for the rounding of the walks' rows (the cells are those of the walks, whose
-    /// columns and rows run from one end's to the other's; no walk crosses more than the grid,
-    /// whatever r_l); outside the grid there is nothing to collect. A scan's obstacle labels are
-    /// all a full UNIT, so a cell already labelled in this log keeps what it has.
+    /// columns and rows run from one end's to the other's); outside the grid there is nothing
+    /// to collect, and from an origin that is not a number no walk marks anything. A scan's
+    /// obstacle labels are all a full UNIT, so a cell already labelled in this log keeps what
+    /// it has.
     pub fn collect_scan(&mut self, origin: [f64; 2], r_l: f64, (obstacle_ch, movable_ch): (Channel, Channel)) {
         let grid = self.grid;
-        let reach = (r_l / grid.cell_m).min((grid.width + grid.height) as f64) + 1.0;
-        let (lo, hi) = ([origin[0] - reach, origin[1] - reach], [origin[0] + reach, origin[1] + reach]);
+        // An R_L that is not a number, or negative, bounds nothing: then the whole grid. The
+        // box is kept within a few cells of the grid (collecting clips it to the grid), so that
+        // an endless R_L from a scanner at a position still gives one.
+        let reach = r_l / grid.cell_m + 1.0;
+        let reach = if reach >= 1.0 { reach } else { f64::INFINITY };
+        let near = |c: f64, cells: usize| c.clamp(-2.0, cells as f64 + 2.0);
+        let lo = [near(origin[0] - reach, grid.width), near(origin[1] - reach, grid.height)];
+        let hi = [near(origin[0] + reach, grid.width), near(origin[1] + reach, grid.height)];
         let span = |lo: f64, hi: f64, cells: usize| {
             // Ends that are not finite cross no cell (the walk of such a segment is empty).
             if !(lo.is_finite() && hi.is_finite()) {
@@ -642,6 +651,33 @@ pub(crate) mod tests {
             at_range > 1000 && at_range_clipped > 200,
             "{at_range} surfaces at R_L, {at_range_clipped} of them clipped"
         );
+    }
+
+    #[test]
+    fn a_scanner_far_outside_a_small_grid_leaves_no_mark_behind() {
+        // R_L longer than the grid is wide and high, from scanners farther than that outside
+        // it on each side, beams into the grid: its cells are labelled and every mark is
+        // collected.
+        let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 10, height: 10 };
+        let lrs = LrsParams { max_range_m: 30.0, reach_m: 40.0 };
+        let half_turn = std::f64::consts::PI;
+        for (xy, yaw) in [
+            ([-25.0, 5.5], 0.0),
+            ([35.0, 4.5], half_turn),
+            ([5.5, -25.0], 0.5 * half_turn),
+            ([4.5, 35.0], -0.5 * half_turn),
+        ] {
+            for (range, to_range) in [(0.0, true), (0.0, false), (31.0, true), (28.0, false)] {
+                let mut labeler = Labeler::new(grid);
+                labeler.begin_log();
+                labeler.label_scan(&one_beam_scan(0.0, range), xy, yaw, &lrs, to_range, CHANNELS);
+                assert!(
+                    labeler.scan_movable.iter().chain(&labeler.scan_obstacle).all(|&m| m == 0),
+                    "marks left after the scan ({xy:?}, {yaw}, {range})"
+                );
+                assert!(!labeler.movable.is_empty(), "the beam's cells in the grid ({xy:?}, {yaw}, {range})");
+            }
+        }
     }
 
     #[test]

@@ -430,8 +430,10 @@ pub fn vote_scan(
             // Marked, and labelled once each at the end, as the scan labels do.
             let marks = labeler.movable_marks();
             if origin_inside && well_inside(&grid, b) {
-                // Nearly every run lies inside the grid: the same cells as a set, a column at a
-                // time, as the scan labels take them.
+                // Nearly every run lies inside the grid: its cells a column at a time, as the
+                // scan labels take them. (They are the general walk's but where a run ends
+                // exactly on a cell side: there the cell before the side counts as left, which
+                // the general walk leaves out, as for the labels.)
                 for_each_crossed(grid.width, origin, b, false, |cell| marks[cell] = 1);
                 return;
             }
