@@ -629,7 +629,8 @@ impl Engine {
         for (log, candidates) in window.lrs.iter().zip(candidates) {
             let Some(pose) = log.middle() else { continue };
             let (Some(scan), Some(candidates)) = (drill.scans.get(pose.scan), candidates) else { continue };
-            for h in candidates.normals(self.labeler.beams().relative(scan), pose.yaw_rad, per_scan) {
+            let rel = self.labeler.beams().relative(scan);
+            for h in candidates.normals(rel, pose.yaw_rad, per_scan) {
                 let p = [pose.xy[0] + h.rel[0], pose.xy[1] + h.rel[1]];
                 let normal = [h.normal[0] as f32, h.normal[1] as f32];
                 let (layers_used, sc, target): (&[Layer], &[f64], &mut Evidence) = if pose.indoor {
@@ -653,7 +654,6 @@ impl Engine {
                     target.hits.push(e);
                 }
             }
-            let rel = self.labeler.beams().relative(scan);
             Engine::beam_evidence(
                 &self.config,
                 rel,
@@ -774,9 +774,15 @@ impl Engine {
                 continue;
             }
             let Some(scan) = drill.scans.get(pose.scan) else { continue };
+            // The labels' table of the scan's beam directions, not one built for this scan.
+            let rel = self.labeler.beams().relative(scan);
             let normals = match candidates.get(i) {
-                Some(Some(c)) => c.normals(self.labeler.beams().relative(scan), pose.yaw_rad, params.hits_per_scan),
-                _ => normals::scan_normals(scan, pose.yaw_rad, &self.config.lrs, params.hits_per_scan),
+                Some(Some(c)) => c.normals(rel, pose.yaw_rad, params.hits_per_scan),
+                _ => normals::NormalCandidates::new(scan, &self.config.lrs).normals(
+                    rel,
+                    pose.yaw_rad,
+                    params.hits_per_scan,
+                ),
             };
             scans.push((log.node, pose, normals));
         }
