@@ -19,12 +19,10 @@
 //! labels the whole R_L "movable"; a range that is not finite is no measurement and labels
 //! nothing.
 
+use super::fan::Fan;
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
-use super::raster::{
-    CellWalk, cell_coords_with, exit_point, for_each_crossed, for_each_crossed_to_edge, inside, pow2_reciprocal,
-    walk_segment, well_inside,
-};
+use super::raster::{CellWalk, exit_point, inside, pow2_reciprocal, walk_segment, well_inside};
 use super::window::{PositionLog, ScanPose};
 use crate::drill::Scan;
 use std::collections::HashMap;
@@ -157,6 +155,7 @@ pub struct Labeler {
     scan_obstacle: Vec<u8>,
     beams: BeamTable,
     dirs: Vec<[f64; 2]>,
+    fan: Fan,
 }
 
 impl Labeler {
@@ -174,6 +173,7 @@ impl Labeler {
             scan_obstacle: vec![0; n],
             beams: BeamTable::default(),
             dirs: Vec::new(),
+            fan: Fan::default(),
         }
     }
 
@@ -280,18 +280,44 @@ impl Labeler {
         obstacle_to_range: bool,
         channels: (Channel, Channel),
     ) {
+        let grid = self.grid;
+        // The beams' ends in cell coordinates: a multiplication by the reciprocal of a cell
+        // that is a power of two (then exactly the division), a division otherwise. One loop
+        // each, so that the one does not compute the other's arithmetic and select (which the
+        // compiler does with a single loop, a division of every end on the way).
+        let rules = (lrs, obstacle_to_range, channels);
+        match pow2_reciprocal(grid.cell_m) {
+            Some(inv) => {
+                let coords = move |p: [f64; 2]| [(p[0] - grid.min_x) * inv, (p[1] - grid.min_y) * inv];
+                self.label_rays(scan, ranges, xy, yaw_rad, rules, coords)
+            }
+            None => self.label_rays(scan, ranges, xy, yaw_rad, rules, move |p| grid.cell_from_world(p)),
+        }
+    }
+
+    /// [`Labeler::label_beams`] with `coords` converting points to cell coordinates.
+    fn label_rays(
+        &mut self,
+        scan: &Scan,
+        ranges: impl Iterator<Item = f32>,
+        xy: [f64; 2],
+        yaw_rad: f64,
+        (lrs, obstacle_to_range, channels): (&LrsParams, bool, (Channel, Channel)),
+        coords: impl Fn([f64; 2]) -> [f64; 2],
+    ) {
         let mut dirs = std::mem::take(&mut self.dirs);
         self.beams.directions(scan, yaw_rad, &mut dirs);
         let grid = self.grid;
-        let width = grid.width;
         let r_l = lrs.max_range_m;
-        // Every beam starts at the scanner: its cell coordinates, and the grid's reciprocal
-        // that converts every beam's ends, once per scan.
-        let inv = pow2_reciprocal(grid.cell_m);
-        let origin = cell_coords_with(&grid, inv, xy);
+        // Every beam starts at the scanner.
+        let origin = coords(xy);
         let origin_inside = well_inside(&grid, origin);
         // Slices, whose bounds stay in registers past the stores through them.
         let (movable, obstacle) = (self.scan_movable.as_mut_slice(), self.scan_obstacle.as_mut_slice());
+        let fan = &mut self.fan;
+        if origin_inside {
+            fan.begin(origin, &grid);
+        }
         for (range, d) in ranges.zip(&dirs) {
             let hit = match lrs.classify(range) {
                 Beam::Invalid => continue,
@@ -300,64 +326,43 @@ impl Labeler {
             };
             let cut = hit.is_finite() && !obstacle_to_range;
             let end = if cut { hit } else { r_l };
-            let b = cell_coords_with(&grid, inv, [xy[0] + d[0] * end, xy[1] + d[1] * end]);
+            let b = coords([xy[0] + d[0] * end, xy[1] + d[1] * end]);
+            let surface = || coords([xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
             if origin_inside && well_inside(&grid, b) {
-                // Nearly every beam lies inside the grid: the cells of the walk below, taken as
-                // sets a column at a time. Movable: the cells before the surface (all of them to
-                // R_L when there is none). Obstacle: the cell that holds the surface, and by the
-                // paper's rule every cell after it to R_L.
-                if !hit.is_finite() {
-                    for_each_crossed(width, origin, b, true, |cell| movable[cell] = 1);
-                } else if cut {
-                    for_each_crossed(width, origin, b, false, |cell| movable[cell] = 1);
-                    obstacle[grid.index(b[0] as usize, b[1] as usize)] = 1;
-                } else {
-                    let h = cell_coords_with(&grid, inv, [xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
-                    for_each_crossed(width, origin, h, false, |cell| movable[cell] = 1);
-                    for_each_crossed(width, h, b, true, |cell| obstacle[cell] = 1);
-                }
+                // Nearly every beam lies inside the grid: a ray of the scan's fan, whose cells
+                // are those of the walk below, taken as sets a column at a time. Movable: the
+                // cells before the surface (all of them to R_L when there is none). Obstacle:
+                // the cell that holds the surface, and by the paper's rule every cell after it
+                // to R_L.
+                let surface = match (hit.is_finite(), cut) {
+                    (false, _) => None,
+                    (true, true) => Some(b),
+                    (true, false) => Some(surface()),
+                };
+                fan.push(b, surface);
                 continue;
             }
             if origin_inside && b[0].is_finite() && b[1].is_finite() {
                 // A beam that leaves the grid, or ends within rounding of its edges: the same
-                // cells up to where it leaves (the walk's, clipped to the grid), with no surface
-                // where that lies outside (a surface exactly on an upper edge is outside: the
-                // walk made its cell the obstacle or not by rounding).
+                // ray up to where it leaves (the walk's cells, clipped to the grid), with no
+                // surface where that lies outside (a surface exactly on an upper edge is
+                // outside: the walk made its cell the obstacle or not by rounding).
                 let leaves = !inside(&grid, b);
                 let p = if leaves { exit_point(&grid, origin, b) } else { b };
-                if !hit.is_finite() {
-                    for_each_crossed_to_edge(&grid, origin, p, true, |cell| movable[cell] = 1);
+                let surface = if !hit.is_finite() || (cut && leaves) {
+                    None
                 } else if cut {
-                    for_each_crossed_to_edge(&grid, origin, p, leaves, |cell| movable[cell] = 1);
-                    if !leaves {
-                        obstacle[grid.index(b[0] as usize, b[1] as usize)] = 1;
-                    }
+                    Some(b)
                 } else {
-                    let h = cell_coords_with(&grid, inv, [xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
-                    if inside(&grid, h) {
-                        for_each_crossed_to_edge(&grid, origin, h, false, |cell| movable[cell] = 1);
-                        for_each_crossed_to_edge(&grid, h, p, true, |cell| obstacle[cell] = 1);
-                    } else {
-                        for_each_crossed_to_edge(&grid, origin, p, true, |cell| movable[cell] = 1);
-                    }
-                }
+                    Some(surface()).filter(|&h| inside(&grid, h))
+                };
+                fan.push(p, surface);
                 continue;
             }
-            // A scanner outside the grid (or within rounding of its edges): walked and clipped.
-            // (A beam whose end is not a number crosses nothing.)
-            let walk = CellWalk::new(&grid, origin, b);
-            // Movable: the cells the beam leaves before its surface, exit ≤ hit. A beam whose
-            // walk ends at its surface (cut there, or a surface at R_L) leaves the cell it ends
-            // in at its own end, hit up to rounding: that cell is the obstacle, so its exit is
-            // compared with the walk's length instead.
-            let free_below = if hit.is_finite() && hit >= end { walk.length_m() } else { hit.next_up() };
-            for (cell, _enter, exit) in walk {
-                if exit < free_below {
-                    movable[cell] = 1;
-                } else {
-                    obstacle[cell] = 1;
-                }
-            }
+            mark_clipped_beam(&grid, origin, b, (hit, end), movable, obstacle);
+        }
+        if origin_inside {
+            fan.mark(movable, obstacle);
         }
         self.dirs = dirs;
         self.collect_scan(origin, r_l, channels);
@@ -418,6 +423,34 @@ impl Labeler {
     pub fn label_path(&mut self, a: [f64; 2], b: [f64; 2], movable_ch: Channel) {
         let grid = self.grid;
         walk_segment(&grid, a, b, |cell, _, _| self.label_movable(cell, movable_ch));
+    }
+}
+
+/// Marks the cells of a beam from a scanner outside the grid (or within rounding of its
+/// edges), walked and clipped: no ray of a [`Fan`], whose rays start well inside the grid. Out
+/// of line, so that its code does not crowd the loop of the fan's beams.
+#[inline(never)]
+fn mark_clipped_beam(
+    grid: &GridSpec,
+    origin: [f64; 2],
+    b: [f64; 2],
+    (hit, end): (f64, f64),
+    movable: &mut [u8],
+    obstacle: &mut [u8],
+) {
+    // (A beam whose end is not a number crosses nothing.)
+    let walk = CellWalk::new(grid, origin, b);
+    // Movable: the cells the beam leaves before its surface, exit ≤ hit. A beam whose
+    // walk ends at its surface (cut there, or a surface at R_L) leaves the cell it ends
+    // in at its own end, hit up to rounding: that cell is the obstacle, so its exit is
+    // compared with the walk's length instead.
+    let free_below = if hit.is_finite() && hit >= end { walk.length_m() } else { hit.next_up() };
+    for (cell, _enter, exit) in walk {
+        if exit < free_below {
+            movable[cell] = 1;
+        } else {
+            obstacle[cell] = 1;
+        }
     }
 }
 

@@ -13,6 +13,7 @@
 //! engine that stopped there. Everything random takes the seed of the config.
 
 pub mod comm;
+pub mod fan;
 pub mod fusion;
 pub mod grid;
 pub mod kernel;

@@ -241,7 +241,7 @@ pub fn inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
 /// edge it crosses, below the upper edges by an ulp, so that it lies in the last cell the
 /// segment crosses (up to the rounding at a cell corner that [`for_each_crossed`] has too).
 /// An end exactly on an upper edge is outside the grid, whose cells hold their lower sides
-/// only. For [`for_each_crossed_to_edge`], which takes the cells up to there.
+/// only. For the scan labels' rays ([`super::fan::Fan`]), which take the cells up to there.
 #[inline]
 pub fn exit_point(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     let dims = [grid.width as f64, grid.height as f64];
@@ -274,34 +274,13 @@ pub fn exit_point(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
 #[inline]
 pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, f: impl FnMut(usize)) {
     debug_assert!(a.iter().chain(&b).all(|c| *c >= MARGIN_CELLS), "{a:?} → {b:?} is not inside the grid");
-    crossed::<false>(width, i64::MAX, a, b, to_end, f);
+    crossed(width, a, b, to_end, f);
 }
 
-/// [`for_each_crossed`] for a segment whose ends are only [`inside`] the grid, such as a beam
-/// cut at the edge by [`exit_point`]: the same cells, with every row kept below the grid's
-/// upper edge. That is a guard: an end an ulp inside that edge leaves the rows between no room
-/// to round past it in any case tried (two million segments onto the top edge at a column
-/// side, the tightest case), but a row one past would label a cell of another row, or index
-/// past the grid and panic, and the ends come from users' logs.
-#[inline]
-pub fn for_each_crossed_to_edge(grid: &GridSpec, a: [f64; 2], b: [f64; 2], to_end: bool, f: impl FnMut(usize)) {
-    debug_assert!(inside(grid, a) && inside(grid, b), "{a:?} → {b:?} is not inside the grid");
-    let rows = if (b[0] - a[0]).abs() >= (b[1] - a[1]).abs() { grid.height } else { grid.width };
-    crossed::<true>(grid.width, rows as i64 - 1, a, b, to_end, f);
-}
-
-/// The column steps of [`for_each_crossed`]; with `KEEP`, each row no higher than `last_row`.
+/// The column steps of [`for_each_crossed`].
 #[inline(always)]
-fn crossed<const KEEP: bool>(
-    width: usize,
-    last_row: i64,
-    a: [f64; 2],
-    b: [f64; 2],
-    to_end: bool,
-    mut f: impl FnMut(usize),
-) {
+fn crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mut f: impl FnMut(usize)) {
     let w = width as i64;
-    let keep = |row: i64| if KEEP { row.min(last_row) } else { row };
     // (major, minor) coordinates and their strides in the cell index. Both ends are at or above
     // 0, where truncation is the floor; a row between them that rounding puts a hair below 0
     // truncates to 0, its cell.
@@ -323,7 +302,7 @@ fn crossed<const KEEP: bool>(
     // The column's part of the cell index, c·sm.
     let mut column = c0 * sm;
     for _ in 0..(c1 - c0).abs() {
-        let row_out = keep((na + (side - ma) * slope) as i64);
+        let row_out = (na + (side - ma) * slope) as i64;
         f((column + row_in * sn) as usize);
         f((column + row_out * sn) as usize);
         row_in = row_out;
@@ -574,10 +553,7 @@ mod tests {
                 // Those ends are cell corners: the cells also take the one that holds the end,
                 // which the segment only touches there (as with any end on a cell side), and
                 // none outside the grid.
-                let mut got = Vec::new();
-                for_each_crossed_to_edge(&g, a, p, true, |c| got.push(c));
-                got.sort_unstable();
-                got.dedup();
+                let got = ray_cells(&g, a, p, true);
                 let mut want = [walked.as_slice(), &[p_cell]].concat();
                 want.sort_unstable();
                 want.dedup();
@@ -589,14 +565,22 @@ mod tests {
         }
     }
 
+    /// The cells of the scan labels' ray from `a` to `p` ([`super::super::fan::Fan`]), with the
+    /// cell that holds p or without it (there the ray's surface), in index order.
+    fn ray_cells(g: &GridSpec, a: [f64; 2], p: [f64; 2], to_end: bool) -> Vec<usize> {
+        let mut fan = super::super::fan::Fan::default();
+        fan.begin(a, g);
+        fan.push(p, (!to_end).then_some(p));
+        let (mut movable, mut obstacle) = (vec![0u8; g.len()], vec![0u8; g.len()]);
+        fan.mark(&mut movable, &mut obstacle);
+        (0..g.len()).filter(|&c| movable[c] == 1).collect()
+    }
+
     /// The cells up to the edge from `a` to `p`, with and without the cell that holds p, are
     /// the walk's as a set (which ends in that cell).
     fn assert_crossed_are_walked(g: &GridSpec, a: [f64; 2], p: [f64; 2], walked: &[usize], case: &str) {
         for to_end in [true, false] {
-            let mut got = Vec::new();
-            for_each_crossed_to_edge(g, a, p, to_end, |c| got.push(c));
-            got.sort_unstable();
-            got.dedup();
+            let got = ray_cells(g, a, p, to_end);
             let mut want = walked.to_vec();
             if !to_end {
                 want.pop();
