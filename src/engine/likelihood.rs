@@ -9,11 +9,11 @@
 //! enforces without clearing anything between logs.
 //!
 //! A scan's 1081 beams cross the cells near the scanner over and over (about 10 000 cells
-//! walked for a few hundred labelled at 1 m cells and R_L = 10 m), so the walks only mark the
-//! cells they cross, one store each with no test, and the scan's marks are collected once, in
-//! the box R_L around the scanner that holds its beams, when the scan is done: the same set of
-//! cells as labelling each crossing, in raster order instead of the walks' (the delta sorts and
-//! sums them anyway).
+//! walked for a few hundred labelled at 1 m cells and R_L = 10 m), so the beams only mark the
+//! cells they cross, as the rays of a [`Fan`] that marks the columns neighbouring rays share
+//! once, and the scan's marks are collected once, in the box R_L around the scanner that holds
+//! its beams, when the scan is done: the same set of cells as labelling each crossing, in raster
+//! order instead of the walks' (the delta sorts and sums them anyway).
 //!
 //! Beams: a range of 0 or less or at or beyond the scanner's reach (no return), or beyond R_L,
 //! labels the whole R_L "movable"; a range that is not finite is no measurement and labels
@@ -330,7 +330,8 @@ impl Labeler {
             let surface = || coords([xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
             if origin_inside && well_inside(&grid, b) {
                 // Nearly every beam lies inside the grid: a ray of the scan's fan, whose cells
-                // are those of the walk below, taken as sets a column at a time. Movable: the
+                // are those of the clipped walk (`mark_clipped_beam`) taken as sets a column at
+                // a time, up to the rounding at a cell corner. Movable: the
                 // cells before the surface (all of them to R_L when there is none). Obstacle:
                 // the cell that holds the surface, and by the paper's rule every cell after it
                 // to R_L.
