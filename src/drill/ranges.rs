@@ -137,10 +137,14 @@ impl Ranges {
         if it.raw {
             return it.collect();
         }
-        let mut out = Vec::with_capacity(self.len);
-        for _ in 0..self.len {
-            let Some(r) = it.next_millimetres() else { break };
-            out.push(r);
+        // Written in place rather than pushed: no test of the capacity a range.
+        let mut out = vec![0.0; self.len];
+        for (k, slot) in out.iter_mut().enumerate() {
+            let Some(r) = it.next_millimetres() else {
+                out.truncate(k);
+                return out;
+            };
+            *slot = r;
         }
         out
     }
