@@ -66,16 +66,24 @@ const NO_SURFACE: usize = usize::MAX;
 /// for rounding.
 const FLAT: f64 = 1.0 - 1e-6;
 
-/// The rays of one scan, pushed beam by beam and marked at once.
+/// Where a scan's rays are marked: the allocation of the rays between scans.
 #[derive(Clone, Debug, Default)]
 pub struct Fan {
-    frames: Option<[Frame; 2]>,
+    spare: Vec<Ray>,
+}
+
+/// The rays of one scan, pushed beam by beam ([`Rays::push`]) and marked at once
+/// ([`Fan::mark`]). A value of its own while the beams are pushed, so that the compiler keeps
+/// the vector's length and capacity in registers through the beams' loop.
+#[derive(Debug)]
+pub struct Rays {
+    frames: [Frame; 2],
     rays: Vec<Ray>,
 }
 
 impl Fan {
     /// Starts a scan from `origin` (cell coordinates, [`super::raster::well_inside`] the grid).
-    pub fn begin(&mut self, origin: [f64; 2], grid: &GridSpec) {
+    pub fn begin(&mut self, origin: [f64; 2], grid: &GridSpec) -> Rays {
         let (w, h) = (grid.width as i64, grid.height as i64);
         let frame = |ma: f64, na: f64, sm: i64, sn: i64, rows: i64| Frame {
             ma,
@@ -86,43 +94,15 @@ impl Fan {
             sn,
             last_row: rows - 1,
         };
-        self.frames = Some([frame(origin[0], origin[1], 1, w, h), frame(origin[1], origin[0], w, 1, w)]);
-        self.rays.clear();
+        let mut rays = std::mem::take(&mut self.spare);
+        rays.clear();
+        Rays { frames: [frame(origin[0], origin[1], 1, w, h), frame(origin[1], origin[0], w, 1, w)], rays }
     }
 
-    /// Adds the ray from the origin to `end` (cell coordinates, [`super::raster::inside`] the
-    /// grid), with its surface at `surface` on it (the end itself for a beam cut at its
-    /// surface), or none. An end may lie within rounding of an upper edge, where a beam leaves
-    /// the grid ([`super::raster::exit_point`]): every row is kept at or below the grid's last.
-    /// That is a guard: an end an ulp inside that edge leaves the rows between no room to round
-    /// past it in any case tried (the exit point's test sends 10 000 rays onto the top and the
-    /// east edge at cell corners, the tightest case), but a row one past would label a cell of
-    /// another row, or index past the grid and panic, and the ends come from users' logs.
-    #[inline]
-    pub fn push(&mut self, end: [f64; 2], surface: Option<[f64; 2]>) {
-        let Some(frames) = self.frames else { return };
-        let along_x = (end[0] - frames[0].ma).abs() >= (end[1] - frames[0].na).abs();
-        let (f, mb, nb) = if along_x { (frames[0], end[0], end[1]) } else { (frames[1], end[1], end[0]) };
-        let c1 = mb as i64;
-        let step = if c1 >= f.c0 { 1 } else { -1 };
-        let columns = (c1 - f.c0).unsigned_abs() as usize;
-        let (surface_column, surface_row) = match surface {
-            None => (NO_SURFACE, 0),
-            Some(h) => {
-                let (mh, nh) = if along_x { (h[0], h[1]) } else { (h[1], h[0]) };
-                (((mh as i64) - f.c0).unsigned_abs().min(columns as u64) as usize, nh as i64)
-            }
-        };
-        let slope = (nb - f.na) / (mb - f.ma);
-        self.rays.push(Ray { along_x, step, slope, columns, end_row: nb as i64, surface_column, surface_row });
-    }
-
-    /// Marks the cells of every ray pushed since [`Fan::begin`] (1 in `movable` or `obstacle`,
-    /// indexed like the grid). Returns how many of the rays were marked in bundles of more
-    /// than one.
-    pub fn mark(&mut self, movable: &mut [u8], obstacle: &mut [u8]) -> usize {
-        let Some(frames) = self.frames else { return 0 };
-        let rays = &self.rays;
+    /// Marks the cells of every ray of `rays` (1 in `movable` or `obstacle`, indexed like the
+    /// grid). Returns how many of the rays were marked in bundles of more than one.
+    pub fn mark(&mut self, rays: Rays, movable: &mut [u8], obstacle: &mut [u8]) -> usize {
+        let Rays { frames, rays } = rays;
         let mut bundled = 0;
         let mut i = 0;
         while i < rays.len() {
@@ -137,8 +117,37 @@ impl Fan {
             bundled += if k - i > 1 { k - i } else { 0 };
             i = k;
         }
-        self.rays.clear();
+        self.spare = rays;
         bundled
+    }
+}
+
+impl Rays {
+    /// Adds the ray from the origin to `end` (cell coordinates, [`super::raster::inside`] the
+    /// grid), with its surface at `surface` on it (the end itself for a beam cut at its
+    /// surface), or none. An end may lie within rounding of an upper edge, where a beam leaves
+    /// the grid ([`super::raster::exit_point`]): every row is kept at or below the grid's last.
+    /// That is a guard: an end an ulp inside that edge leaves the rows between no room to round
+    /// past it in any case tried (the exit point's test sends 10 000 rays onto the top and the
+    /// east edge at cell corners, the tightest case), but a row one past would label a cell of
+    /// another row, or index past the grid and panic, and the ends come from users' logs.
+    #[inline]
+    pub fn push(&mut self, end: [f64; 2], surface: Option<[f64; 2]>) {
+        let frames = &self.frames;
+        let along_x = (end[0] - frames[0].ma).abs() >= (end[1] - frames[0].na).abs();
+        let (f, mb, nb) = if along_x { (frames[0], end[0], end[1]) } else { (frames[1], end[1], end[0]) };
+        let c1 = mb as i64;
+        let step = if c1 >= f.c0 { 1 } else { -1 };
+        let columns = (c1 - f.c0).unsigned_abs() as usize;
+        let (surface_column, surface_row) = match surface {
+            None => (NO_SURFACE, 0),
+            Some(h) => {
+                let (mh, nh) = if along_x { (h[0], h[1]) } else { (h[1], h[0]) };
+                (((mh as i64) - f.c0).unsigned_abs().min(columns as u64) as usize, nh as i64)
+            }
+        };
+        let slope = (nb - f.na) / (mb - f.ma);
+        self.rays.push(Ray { along_x, step, slope, columns, end_row: nb as i64, surface_column, surface_row });
     }
 }
 
@@ -297,9 +306,9 @@ mod tests {
     use crate::rng::Rng;
 
     /// Every ray marked on its own, for comparison with the bundles.
-    fn one_by_one(fan: &Fan, movable: &mut [u8], obstacle: &mut [u8]) {
-        let frames = fan.frames.unwrap();
-        for ray in &fan.rays {
+    fn one_by_one(rays: &Rays, movable: &mut [u8], obstacle: &mut [u8]) {
+        let frames = rays.frames;
+        for ray in &rays.rays {
             let frame = if ray.along_x { frames[0] } else { frames[1] };
             walk(&frame, ray, 0, ray.columns, movable, obstacle);
         }
@@ -322,7 +331,7 @@ mod tests {
             let (start, span) = (rng.range(-3.2, 3.2), rng.range(1.0, 4.7));
             let cut = case % 5 == 3;
             let mut fan = Fan::default();
-            fan.begin(origin, &grid);
+            let mut pushed = fan.begin(origin, &grid);
             let mut wall = rng.range(0.5, r_l);
             for j in 0..beams {
                 let a = start + span * j as f64 / (beams - 1) as f64;
@@ -340,17 +349,17 @@ mod tests {
                 };
                 // A ray that leaves the grid ends where it does, with no surface outside it.
                 if inside(&grid, end) {
-                    fan.push(end, surface);
+                    pushed.push(end, surface);
                 } else {
                     leaving += 1;
-                    fan.push(exit_point(&grid, origin, end), surface.filter(|&h| !cut && inside(&grid, h)));
+                    pushed.push(exit_point(&grid, origin, end), surface.filter(|&h| !cut && inside(&grid, h)));
                 }
             }
             let (mut movable, mut obstacle) = (vec![0u8; grid.len()], vec![0u8; grid.len()]);
-            one_by_one(&fan, &mut movable, &mut obstacle);
+            one_by_one(&pushed, &mut movable, &mut obstacle);
             let (mut bundle_movable, mut bundle_obstacle) = (vec![0u8; grid.len()], vec![0u8; grid.len()]);
-            rays += fan.rays.len();
-            bundled += fan.mark(&mut bundle_movable, &mut bundle_obstacle);
+            rays += pushed.rays.len();
+            bundled += fan.mark(pushed, &mut bundle_movable, &mut bundle_obstacle);
             assert!(movable == bundle_movable, "movable cells differ (case {case})");
             assert!(obstacle == bundle_obstacle, "obstacle cells differ (case {case})");
             assert!(movable.contains(&1), "the rays cross cells (case {case})");

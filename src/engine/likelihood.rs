@@ -71,7 +71,8 @@ impl LrsParams {
             // A range is an f32: one logged as R_L itself (10.1 m) reads as the f32 nearest it,
             // which may lie just past R_L as an f64, and is a surface at R_L all the same.
             if r <= self.max_range_m || range_m <= self.max_range_m as f32 {
-                Beam::Hit(r.min(self.max_range_m))
+                // (r is a number here: the smaller of the two without `min`'s test for NaN.)
+                Beam::Hit(if r < self.max_range_m { r } else { self.max_range_m })
             } else {
                 Beam::Clear
             }
@@ -314,17 +315,16 @@ impl Labeler {
         let origin_inside = well_inside(&grid, origin);
         // Slices, whose bounds stay in registers past the stores through them.
         let (movable, obstacle) = (self.scan_movable.as_mut_slice(), self.scan_obstacle.as_mut_slice());
-        let fan = &mut self.fan;
-        if origin_inside {
-            fan.begin(origin, &grid);
-        }
+        // (From a scanner outside the grid no beam is a ray.)
+        let mut rays = self.fan.begin(origin, &grid);
         for (range, d) in ranges.zip(&dirs) {
-            let hit = match lrs.classify(range) {
+            // The surface's distance (infinite for none), whether there is one, and whether the
+            // beam ends there.
+            let (hit, seen, cut) = match lrs.classify(range) {
                 Beam::Invalid => continue,
-                Beam::Clear => f64::INFINITY,
-                Beam::Hit(r) => r,
+                Beam::Clear => (f64::INFINITY, false, false),
+                Beam::Hit(r) => (r, true, !obstacle_to_range),
             };
-            let cut = hit.is_finite() && !obstacle_to_range;
             let end = if cut { hit } else { r_l };
             let b = coords([xy[0] + d[0] * end, xy[1] + d[1] * end]);
             let surface = || coords([xy[0] + d[0] * hit, xy[1] + d[1] * hit]);
@@ -335,12 +335,12 @@ impl Labeler {
                 // cells before the surface (all of them to R_L when there is none). Obstacle:
                 // the cell that holds the surface, and by the paper's rule every cell after it
                 // to R_L.
-                let surface = match (hit.is_finite(), cut) {
+                let surface = match (seen, cut) {
                     (false, _) => None,
                     (true, true) => Some(b),
                     (true, false) => Some(surface()),
                 };
-                fan.push(b, surface);
+                rays.push(b, surface);
                 continue;
             }
             if origin_inside && b[0].is_finite() && b[1].is_finite() {
@@ -350,21 +350,19 @@ impl Labeler {
                 // outside: the walk made its cell the obstacle or not by rounding).
                 let leaves = !inside(&grid, b);
                 let p = if leaves { exit_point(&grid, origin, b) } else { b };
-                let surface = if !hit.is_finite() || (cut && leaves) {
+                let surface = if !seen || (cut && leaves) {
                     None
                 } else if cut {
                     Some(b)
                 } else {
                     Some(surface()).filter(|&h| inside(&grid, h))
                 };
-                fan.push(p, surface);
+                rays.push(p, surface);
                 continue;
             }
             mark_clipped_beam(&grid, origin, b, (hit, end), movable, obstacle);
         }
-        if origin_inside {
-            fan.mark(movable, obstacle);
-        }
+        self.fan.mark(rays, movable, obstacle);
         self.dirs = dirs;
         self.collect_scan(origin, r_l, channels);
     }

@@ -569,10 +569,10 @@ mod tests {
     /// cell that holds p or without it (there the ray's surface), in index order.
     fn ray_cells(g: &GridSpec, a: [f64; 2], p: [f64; 2], to_end: bool) -> Vec<usize> {
         let mut fan = super::super::fan::Fan::default();
-        fan.begin(a, g);
-        fan.push(p, (!to_end).then_some(p));
+        let mut rays = fan.begin(a, g);
+        rays.push(p, (!to_end).then_some(p));
         let (mut movable, mut obstacle) = (vec![0u8; g.len()], vec![0u8; g.len()]);
-        fan.mark(&mut movable, &mut obstacle);
+        fan.mark(rays, &mut movable, &mut obstacle);
         (0..g.len()).filter(|&c| movable[c] == 1).collect()
     }
 
