@@ -20,7 +20,7 @@
 //! ray's row in column j is `trunc(n_a + (side_j − m_a)·slope)` with the same `side_j − m_a`
 //! for every ray of the bundle, which is monotone in the slope; the slopes of a bundle are
 //! monotone in its order, so the outer rays hold the lowest and highest rows; and neighbouring
-//! rays are kept close enough (|Δslope|·(columns + 2) ≤ 1/2) and every ray flat enough
+//! rays are kept close enough (|Δslope| ≤ 1/(2(columns + 2))) and every ray flat enough
 //! (|slope| < 1 − 10⁻⁶) that neighbouring rows, of two rays or of one ray's two sides of a
 //! column, differ by at most one, so that every row between the outer ones is some ray's. The
 //! columns where the bundle's rays differ (around their surfaces, and their last columns) are
@@ -109,10 +109,7 @@ impl Fan {
             let first = rays[i];
             let frame = if first.along_x { frames[0] } else { frames[1] };
             let mut bundle = Bundle::new(first);
-            let mut k = i + 1;
-            while k < rays.len() && bundle.join(&rays[k - 1], &rays[k]) {
-                k += 1;
-            }
+            let k = i + 1 + rays[i..].windows(2).take_while(|pair| bundle.join(&pair[0], &pair[1])).count();
             bundle.mark(&frame, &rays[i..k], movable, obstacle);
             bundled += if k - i > 1 { k - i } else { 0 };
             i = k;
@@ -155,28 +152,33 @@ impl Rays {
 /// the same column of their surface, or none (the module's comment says when that is exact).
 struct Bundle {
     first: Ray,
+    /// Whether any ray may join: the first is flat enough.
+    open: bool,
+    /// The largest change of slope from ray to ray: 1/(2(columns + 2)).
+    limit: f64,
     /// The signs of the slopes' and the end rows' changes from ray to ray, once they change.
     order: (f64, i64),
 }
 
 impl Bundle {
     fn new(first: Ray) -> Bundle {
-        Bundle { first, order: (0.0, 0) }
+        Bundle { first, open: first.slope.abs() < FLAT, limit: 0.5 / (first.columns + 2) as f64, order: (0.0, 0) }
     }
 
     /// Whether `next`, the ray after `last`, joins the bundle (and takes it in if so).
+    #[inline]
     fn join(&mut self, last: &Ray, next: &Ray) -> bool {
         let first = &self.first;
         let change = next.slope - last.slope;
         let end_change = next.end_row - last.end_row;
-        let joins = next.along_x == first.along_x
-            && next.step == first.step
+        let joins = self.open
             && next.columns == first.columns
             && next.surface_column == first.surface_column
-            && first.slope.abs() < FLAT
+            && next.along_x == first.along_x
+            && next.step == first.step
             && next.slope.abs() < FLAT
             && change * self.order.0 >= 0.0
-            && change.abs() * (first.columns + 2) as f64 <= 0.5
+            && change.abs() <= self.limit
             && end_change * self.order.1 >= 0
             && end_change.abs() <= 1;
         if joins {
