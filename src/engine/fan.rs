@@ -4,11 +4,16 @@
 //! there).
 //!
 //! One beam is one ray from the scanner to its end, walked a column at a time along its major
-//! axis as [`super::raster::for_each_crossed`] walks a segment: in column j it crosses the row
-//! it left column j − 1 in and the row it leaves column j in, and in its last column the row
-//! it enters and the row of its end. The cells of the walk before the surface's cell are
-//! movable, the rest obstacle; in the surface's column the cell entered is movable unless the
-//! surface lies in it.
+//! axis, against which it is no steeper than 45°: in column j it crosses the row it left
+//! column j − 1 in and the row it leaves column j in, and in its last column the row it enters
+//! and the row of its end. No branch on which axis the ray crosses next, the unpredictable one
+//! of the general walk ([`super::raster::CellWalk`]), whose cells these are as a set: where a
+//! ray passes within rounding of a cell corner the two may disagree on which of the corner's
+//! cells it crosses, and where the end lies exactly on a cell side the cell that holds it is
+//! the one the floor gives, which a ray arriving from the lower side only touches there and the
+//! walk leaves out. The cells before the surface's cell are movable, the rest obstacle; in the
+//! surface's column the cell entered is movable unless the surface lies in it. The surface
+//! votes' free runs are rays too, whose last cell is not marked ([`Fan::mark_free`]).
 //!
 //! A scan's beams are a thousand rays from one point a quarter of a degree apart, and near the
 //! scanner they cross the same cells over and over (at 1 m cells and R_L = 10 m, some twenty
@@ -117,6 +122,19 @@ impl Fan {
         self.spare = rays;
         bundled
     }
+
+    /// [`Fan::mark`] for rays that each end at their surface ([`Rays::push_free`]), marking
+    /// their movable cells alone: every cell of each ray's walk but the one it ends in.
+    /// `scratch`, all 0 and indexed like the grid, takes the cells they end in, the obstacle
+    /// marks, and is all 0 again after.
+    pub fn mark_free(&mut self, rays: Rays, movable: &mut [u8], scratch: &mut [u8]) {
+        let frames = rays.frames;
+        self.mark(rays, movable, scratch);
+        for ray in &self.spare {
+            let f = if ray.along_x { frames[0] } else { frames[1] };
+            scratch[((f.c0 + ray.columns as i64 * ray.step) * f.sm + ray.end_row * f.sn) as usize] = 0;
+        }
+    }
 }
 
 impl Rays {
@@ -145,6 +163,12 @@ impl Rays {
         };
         let slope = (nb - f.na) / (mb - f.ma);
         self.rays.push(Ray { along_x, step, slope, columns, end_row: nb as i64, surface_column, surface_row });
+    }
+
+    /// A ray that ends at its surface, for [`Fan::mark_free`].
+    #[inline]
+    pub fn push_free(&mut self, end: [f64; 2]) {
+        self.push(end, Some(end));
     }
 }
 

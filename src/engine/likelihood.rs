@@ -19,7 +19,7 @@
 //! labels the whole R_L "movable"; a range that is not finite is no measurement and labels
 //! nothing.
 
-use super::fan::Fan;
+use super::fan::{Fan, Rays};
 use super::grid::GridSpec;
 use super::layers::{Channel, DeltaBuilder, KernelBank, Layer, UNIT};
 use super::raster::{CellWalk, exit_point, inside, pow2_reciprocal, walk_segment, well_inside};
@@ -371,6 +371,18 @@ impl Labeler {
     /// 0 between scans.
     pub fn movable_marks(&mut self) -> &mut [u8] {
         &mut self.scan_movable
+    }
+
+    /// Starts the rays of a scanner at `origin` (cell coordinates, [`well_inside`] the grid)
+    /// whose cells but the last one are movable (the surface votes' free runs), for
+    /// [`Labeler::mark_free_runs`].
+    pub fn free_runs(&mut self, origin: [f64; 2]) -> Rays {
+        self.fan.begin(origin, &self.grid)
+    }
+
+    /// Marks the cells of the free runs `rays` movable, for [`Labeler::collect_scan`].
+    pub fn mark_free_runs(&mut self, rays: Rays) {
+        self.fan.mark_free(rays, &mut self.scan_movable, &mut self.scan_obstacle);
     }
 
     /// Labels the cells a scan's walks marked, and clears the marks, for walks from `origin` (in

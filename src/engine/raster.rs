@@ -215,7 +215,7 @@ impl Iterator for CellWalk {
 }
 
 /// Points this far inside the grid's edges (in cells) need no clipping: [`CellWalk::new`] skips
-/// it for them, and [`for_each_crossed`] takes only them.
+/// it for them.
 const MARGIN_CELLS: f64 = 1e-6;
 
 /// Whether a point in cell coordinates lies inside the grid by [`MARGIN_CELLS`].
@@ -239,7 +239,8 @@ pub fn inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
 /// Where the segment a→b, from a point [`inside`] the grid, leaves it (Liang–Barsky), in cell
 /// coordinates, kept in the grid: b itself when it lies inside, and otherwise the point on the
 /// edge it crosses, below the upper edges by an ulp, so that it lies in the last cell the
-/// segment crosses (up to the rounding at a cell corner that [`for_each_crossed`] has too).
+/// segment crosses (up to the rounding at a cell corner that the scan labels' rays,
+/// [`super::fan::Fan`], have too).
 /// An end exactly on an upper edge is outside the grid, whose cells hold their lower sides
 /// only. For the scan labels' rays ([`super::fan::Fan`]), which take the cells up to there.
 #[inline]
@@ -256,68 +257,6 @@ pub fn exit_point(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     }
     let keep = |k: usize| if t1 == 1.0 { b[k] } else { a[k] + (b[k] - a[k]) * t1 }.clamp(0.0, dims[k].next_down());
     [keep(0), keep(1)]
-}
-
-/// Calls `f` with every cell the segment a→b passes through, for a segment whose ends (in
-/// cell coordinates) are [`well_inside`] the grid; `to_end: false` leaves out the cell that
-/// holds b. These are the cells of [`CellWalk`] as a set: not in the order along the segment,
-/// and a cell may come twice. (Where the segment passes within rounding of a cell corner, the
-/// two may disagree on which of the corner's cells it crosses; where b lies exactly on a cell
-/// side, the cell that holds b is the one the floor gives, which a segment arriving from the
-/// lower side only touches at b and the walk leaves out.)
-///
-/// It steps one column at a time along the segment's major axis, where the segment (no steeper
-/// than 45° against that axis) crosses at most two cells, in the rows it holds at the column's
-/// two sides, and visits both: no branch on which axis the segment crosses next, the walk's
-/// unpredictable one, for callers that want sets and draw segments by the million (the scan
-/// labels).
-#[inline]
-pub fn for_each_crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, f: impl FnMut(usize)) {
-    debug_assert!(a.iter().chain(&b).all(|c| *c >= MARGIN_CELLS), "{a:?} → {b:?} is not inside the grid");
-    crossed(width, a, b, to_end, f);
-}
-
-/// The column steps of [`for_each_crossed`].
-#[inline(always)]
-fn crossed(width: usize, a: [f64; 2], b: [f64; 2], to_end: bool, mut f: impl FnMut(usize)) {
-    let w = width as i64;
-    // (major, minor) coordinates and their strides in the cell index. Both ends are at or above
-    // 0, where truncation is the floor; a row between them that rounding puts a hair below 0
-    // truncates to 0, its cell.
-    let (ma, na, mb, nb, sm, sn) = if (b[0] - a[0]).abs() >= (b[1] - a[1]).abs() {
-        (a[0], a[1], b[0], b[1], 1, w)
-    } else {
-        (a[1], a[0], b[1], b[0], w, 1)
-    };
-    let (c0, c1) = (ma as i64, mb as i64);
-    let step = if c1 >= c0 { 1 } else { -1 };
-    let slope = (nb - na) / (mb - ma);
-    // A column c is left at its side c + 1 going up, at c going down; n_out is the minor
-    // coordinate there.
-    // (Whole numbers, which an f64 counts exactly.)
-    let mut side = if step > 0 { c0 + 1 } else { c0 } as f64;
-    let side_step = step as f64;
-    // The row a column is entered in is the row the one before was left in.
-    let mut row_in = na as i64;
-    // The column's part of the cell index, c·sm.
-    let mut column = c0 * sm;
-    for _ in 0..(c1 - c0).abs() {
-        let row_out = (na + (side - ma) * slope) as i64;
-        f((column + row_in * sn) as usize);
-        f((column + row_out * sn) as usize);
-        row_in = row_out;
-        column += step * sm;
-        side += side_step;
-    }
-    // The last column: the row it is entered in, and the cell that holds b.
-    let entered = (column + row_in * sn) as usize;
-    let end = (column + nb as i64 * sn) as usize;
-    if entered != end {
-        f(entered);
-    }
-    if to_end {
-        f(end);
-    }
 }
 
 /// The in-grid cells crossed by a→b, in order.
@@ -484,10 +423,7 @@ mod tests {
                 let end = g.index(ub[0] as usize, ub[1] as usize);
                 assert_eq!(walked.last(), Some(&end), "the walk ends in the cell that holds b");
                 for to_end in [true, false] {
-                    let mut got = Vec::new();
-                    for_each_crossed(g.width, ua, ub, to_end, |c| got.push(c));
-                    got.sort_unstable();
-                    got.dedup();
+                    let got = ray_cells(&g, ua, ub, to_end);
                     let mut want: Vec<usize> = walked.iter().copied().filter(|&c| to_end || c != end).collect();
                     want.sort_unstable();
                     assert_eq!(got, want, "{a:?} → {b:?} at {cell_m} m, to the end: {to_end}");

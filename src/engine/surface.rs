@@ -20,7 +20,7 @@ use super::grid::GridSpec;
 use super::layers::{AxisLanes, Channel, DeltaBuilder, FieldLattice, UNIT};
 use super::likelihood::{Beam, Labeler, LrsParams};
 use super::normals::{CHUNK, HitNormal, Lanes, agreement_lanes, on_one_surface};
-use super::raster::{CellWalk, cell_coords_with, for_each_crossed, pow2_reciprocal, well_inside};
+use super::raster::{CellWalk, cell_coords_with, pow2_reciprocal, well_inside};
 use crate::drill::{NodeId, Scan};
 use serde::{Deserialize, Serialize};
 
@@ -424,19 +424,20 @@ pub fn vote_scan(
     let inv = pow2_reciprocal(grid.cell_m);
     let origin = cell_coords_with(&grid, inv, xy);
     let origin_inside = well_inside(&grid, origin);
-    let free_run = |labeler: &mut Labeler, dir: [f64; 2], len: f64| {
+    let mut rays = origin_inside.then(|| labeler.free_runs(origin));
+    let mut free_run = |labeler: &mut Labeler, dir: [f64; 2], len: f64| {
         if len > 0.0 {
             let b = cell_coords_with(&grid, inv, [xy[0] + dir[0] * len, xy[1] + dir[1] * len]);
-            // Marked, and labelled once each at the end, as the scan labels do.
-            let marks = labeler.movable_marks();
-            if origin_inside && well_inside(&grid, b) {
-                // Nearly every run lies inside the grid: its cells a column at a time, as the
-                // scan labels take them. (They are the general walk's but where a run ends
-                // exactly on a cell side: there the cell before the side counts as left, which
-                // the general walk leaves out, as for the labels.)
-                for_each_crossed(grid.width, origin, b, false, |cell| marks[cell] = 1);
+            if let Some(rays) = rays.as_mut().filter(|_| well_inside(&grid, b)) {
+                // Nearly every run lies inside the grid: a ray of the scan labels' fan, whose
+                // cells are taken as sets a column at a time. (They are the general walk's but
+                // where a run ends exactly on a cell side: there the cell before the side
+                // counts as left, which the general walk leaves out, as for the labels.)
+                rays.push_free(b);
                 return;
             }
+            // Marked, and labelled once each at the end, as the scan labels do.
+            let marks = labeler.movable_marks();
             let walk = CellWalk::new(&grid, origin, b);
             let end = walk.length_m();
             for (cell, _, exit) in walk {
@@ -518,6 +519,9 @@ pub fn vote_scan(
                 free_run(labeler, dir, r - grid.cell_m);
             }
         }
+    }
+    if let Some(rays) = rays {
+        labeler.mark_free_runs(rays);
     }
     // Every free run ends within R_L of the scanner.
     labeler.collect_scan(origin, lrs.max_range_m, (Channel::SurfaceHit, Channel::SurfaceFree));
