@@ -150,8 +150,9 @@ pub struct Labeler {
     obstacle_amount: Vec<u32>,
     movable: Vec<(usize, Channel)>,
     obstacle: Vec<(usize, Channel)>,
-    /// The cells the scan being labelled has crossed so far (1), movable and obstacle; all 0
-    /// between scans.
+    /// The cells the scan being labelled crosses (1), movable and obstacle: its rays' marks,
+    /// made when the scan's beams are all in (`Fan::mark`), and the clipped walks', made as
+    /// they go; all 0 between scans.
     scan_movable: Vec<u8>,
     scan_obstacle: Vec<u8>,
     beams: BeamTable,
