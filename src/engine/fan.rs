@@ -12,7 +12,8 @@
 //! cells it crosses, and where the end lies exactly on a cell side the cell that holds it is
 //! the one the floor gives, which a ray arriving from the lower side only touches there and the
 //! walk leaves out. The cells before the surface's cell are movable, the rest obstacle; in the
-//! surface's column the cell entered is movable unless the surface lies in it. The surface
+//! surface's column the cell that holds the surface is obstacle, and of the ray's cells there
+//! one on the scanner's side of the surface's row is movable. The surface
 //! votes' free runs are rays too, whose last cell is not marked ([`Fan::mark_free`]).
 //!
 //! A scan's beams are a thousand rays from one point a quarter of a degree apart, and near the
@@ -125,14 +126,18 @@ impl Fan {
 
     /// [`Fan::mark`] for rays that each end at their surface ([`Rays::push_free`]), marking
     /// their movable cells alone: every cell of each ray's walk but the one it ends in.
-    /// `scratch`, all 0 and indexed like the grid, takes the cells they end in, the obstacle
-    /// marks, and is all 0 again after.
+    /// `scratch`, all 0 and indexed like the grid, takes the obstacle marks, which lie in the
+    /// rays' last columns (their surfaces' column), and is all 0 again after: the two cells of
+    /// each ray's last column are cleared.
     pub fn mark_free(&mut self, rays: Rays, movable: &mut [u8], scratch: &mut [u8]) {
         let frames = rays.frames;
         self.mark(rays, movable, scratch);
         for ray in &self.spare {
-            let f = if ray.along_x { frames[0] } else { frames[1] };
-            scratch[((f.c0 + ray.columns as i64 * ray.step) * f.sm + ray.end_row * f.sn) as usize] = 0;
+            let f = if ray.along_x { &frames[0] } else { &frames[1] };
+            let base = (f.c0 + ray.columns as i64 * ray.step) * f.sm;
+            for r in [row_in(f, ray, ray.columns), ray.end_row] {
+                scratch[(base + r * f.sn) as usize] = 0;
+            }
         }
     }
 }
@@ -289,12 +294,30 @@ fn column(frame: &Frame, ray: &Ray, j: usize, movable: &mut [u8], obstacle: &mut
         obstacle[a] = 1;
         obstacle[b] = 1;
     } else {
-        // The surface's column: its cell and those after it are obstacle.
-        obstacle[b] = 1;
-        if entered == ray.surface_row || a == b {
-            obstacle[a] = 1;
+        // The surface's column. The cell that holds the surface is obstacle, and of the ray's
+        // cells here one on the scanner's side of the surface's row is movable, one in it or
+        // past it obstacle (the rows run from the scanner's to the end's).
+        let surface = ray.surface_row;
+        if entered == surface || left == surface {
+            obstacle[b] = 1;
+            if entered == surface || a == b {
+                obstacle[a] = 1;
+            } else {
+                movable[a] = 1;
+            }
         } else {
-            movable[a] = 1;
+            // A surface exactly on a cell corner, which the ray's rows rounded to pass on its
+            // other side: the surface's cell is the obstacle all the same.
+            let surface = surface.clamp(0, frame.last_row);
+            obstacle[(base + surface * frame.sn) as usize] = 1;
+            let up = ray.end_row > frame.row0;
+            for (cell, r) in [(a, entered), (b, left)] {
+                if (up && r < surface) || (!up && r > surface) {
+                    movable[cell] = 1;
+                } else {
+                    obstacle[cell] = 1;
+                }
+            }
         }
     }
 }
@@ -328,7 +351,7 @@ fn union(frame: &Frame, first: &Ray, last: &Ray, from: usize, to: usize, marks: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::raster::{exit_point, inside};
+    use crate::engine::raster::{exit_point, inside, well_inside};
     use crate::rng::Rng;
 
     /// Every ray marked on its own, for comparison with the bundles.
@@ -338,6 +361,55 @@ mod tests {
             let frame = if ray.along_x { frames[0] } else { frames[1] };
             walk(&frame, ray, 0, ray.columns, movable, obstacle);
         }
+    }
+
+    #[test]
+    fn a_surface_on_a_cell_corner_is_the_obstacle_of_its_cell() {
+        // Rays from lattice points along lattice directions, with their surfaces on the
+        // lattice points they pass, the corners of four cells, up to rounding: the ray's rows
+        // there may round to either side of the corner, and the cell that holds the surface is
+        // the obstacle whichever they take, with no cell both movable and obstacle.
+        let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 40, height: 40 };
+        let (mut cases, mut passed_beside) = (0, 0);
+        for (ox, oy) in (1..39).flat_map(|x| (1..39).map(move |y| (x, y))) {
+            for (dx, dy) in [(-4, 1), (4, -1), (3, 2), (-2, -3), (5, -3), (-1, 5), (7, 4), (1, 1)] {
+                for k in 1..=2 {
+                    let origin = [f64::from(ox), f64::from(oy)];
+                    let length = f64::from(dx * dx + dy * dy).sqrt();
+                    // Surfaces within R_L = 10 m.
+                    if f64::from(k) * length > 10.0 {
+                        continue;
+                    }
+                    // Both points along the beam's unit direction, as the labels compute them:
+                    // the surface on the corner up to rounding.
+                    let d = [f64::from(dx) / length, f64::from(dy) / length];
+                    let at = |t: f64| [origin[0] + d[0] * t, origin[1] + d[1] * t];
+                    let (end, surface) = (at(10.0), at(f64::from(k) * length));
+                    if !well_inside(&grid, end) {
+                        continue;
+                    }
+                    let cell = grid.index(surface[0] as usize, surface[1] as usize);
+                    let marks = |surface: Option<[f64; 2]>| {
+                        let mut fan = Fan::default();
+                        let mut rays = fan.begin(origin, &grid);
+                        rays.push(end, surface);
+                        let (mut movable, mut obstacle) = (vec![0u8; grid.len()], vec![0u8; grid.len()]);
+                        fan.mark(rays, &mut movable, &mut obstacle);
+                        (movable, obstacle)
+                    };
+                    let (movable, obstacle) = marks(Some(surface));
+                    let case = format!("from {origin:?} along ({dx}, {dy}), surface at {surface:?}");
+                    assert_eq!(obstacle[cell], 1, "{case}: the surface's cell is the obstacle");
+                    assert!(movable.iter().zip(&obstacle).all(|(&m, &o)| m + o < 2), "{case}: a cell both");
+                    // Whether the ray's own cells, with no surface, hold the surface's cell.
+                    passed_beside += usize::from(marks(None).0[cell] == 0);
+                    cases += 1;
+                }
+            }
+        }
+        // The rows rounded past the corner on its other side in some of the cases.
+        println!("{passed_beside} of {cases} rays passed beside their surface's cell");
+        assert!(passed_beside > 0, "{passed_beside} of {cases}");
     }
 
     #[test]
