@@ -29,8 +29,8 @@
 //! rays are kept close enough (|Δslope| ≤ 1/(2(columns + 2))) and every ray flat enough
 //! (|slope| < 1 − 10⁻⁶) that neighbouring rows, of two rays or of one ray's two sides of a
 //! column, differ by at most one, so that every row between the outer ones is some ray's. The
-//! columns where the bundle's rays differ (around their surfaces, and their last columns) are
-//! walked ray by ray.
+//! columns where the bundle's rays differ, the surface's column where it lies before the last
+//! and the last column where it holds the surfaces, are marked ray by ray.
 
 use super::grid::GridSpec;
 
@@ -224,7 +224,7 @@ impl Bundle {
     fn mark(&self, frame: &Frame, rays: &[Ray], movable: &mut [u8], obstacle: &mut [u8]) {
         let (first, last) = (&rays[0], &rays[rays.len() - 1]);
         if rays.len() == 1 {
-            walk(frame, first, 0, first.columns, movable, obstacle);
+            walk(frame, first, movable, obstacle);
             return;
         }
         // Every ray is movable before its surface's column and obstacle after it, and crosses
@@ -298,6 +298,8 @@ fn column(frame: &Frame, ray: &Ray, j: usize, movable: &mut [u8], obstacle: &mut
         // cells here one on the scanner's side of the surface's row is movable, one in it or
         // past it obstacle (the rows run from the scanner's to the end's).
         let surface = ray.surface_row;
+        // The rule below where the ray holds the surface's row, in fewer steps: the entered
+        // cell is movable unless it holds the surface, the cell left always obstacle.
         if entered == surface || left == surface {
             obstacle[b] = 1;
             if entered == surface || a == b {
@@ -322,9 +324,9 @@ fn column(frame: &Frame, ray: &Ray, j: usize, movable: &mut [u8], obstacle: &mut
     }
 }
 
-/// Marks one ray's cells in its columns `from..=to` (to at most its column count).
-fn walk(frame: &Frame, ray: &Ray, from: usize, to: usize, movable: &mut [u8], obstacle: &mut [u8]) {
-    for j in from..=to {
+/// Marks every cell of one ray.
+fn walk(frame: &Frame, ray: &Ray, movable: &mut [u8], obstacle: &mut [u8]) {
+    for j in 0..=ray.columns {
         column(frame, ray, j, movable, obstacle);
     }
 }
@@ -359,7 +361,7 @@ mod tests {
         let frames = rays.frames;
         for ray in &rays.rays {
             let frame = if ray.along_x { frames[0] } else { frames[1] };
-            walk(&frame, ray, 0, ray.columns, movable, obstacle);
+            walk(&frame, ray, movable, obstacle);
         }
     }
 
