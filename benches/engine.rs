@@ -11,6 +11,8 @@
 //! - `reference`: the paper-literal reference (`engine::reference`) against the engine on the
 //!   same drill: ingest with the weights searched by brute force, and random access.
 //! - `scaling`: ingest against drill length, node count, beams per scan and grid size.
+//! - `standard-table`: the standard drill's table alone, without criterion (scripts/bench.sh
+//!   ratio pairs it with the same drill in headless Chromium).
 //!
 //! `cargo bench --no-default-features --bench engine` runs all but `memory` (about 25 minutes
 //! here); `RESCUEMAP_BENCH=standard,reference cargo bench …` runs some parts, and
@@ -145,6 +147,12 @@ fn standard(c: &mut Criterion) {
     g.bench_function("snapshot/adaptive", |b| b.iter(|| black_box(engine.snapshot(rng.below(engine.len())))));
     g.finish();
 
+    standard_table(&drill);
+    random_access("standard", &engine);
+}
+
+/// The standard drill's table: seven timed runs of each method, and one run's per-window times.
+fn standard_table(drill: &Drill) {
     println!("\n### standard: field-b, 600 s, N = 15, N_L = 5, 1 scan/s ({} scans)\n", drill.scans.len());
     table_row(
         &["method", "ingest s (median)", "min", "max", "per window ms p50", "p95", "max", "engine MB"]
@@ -152,9 +160,9 @@ fn standard(c: &mut Criterion) {
     );
     table_row(&["---"; 8].map(String::from));
     for method in Method::ALL {
-        let runs: Vec<f64> = (0..7).map(|_| seconds(|| black_box(run(&drill, method))).0).collect();
+        let runs: Vec<f64> = (0..7).map(|_| seconds(|| black_box(run(drill, method))).0).collect();
         let (med, lo, hi) = spread(runs);
-        let (engine, w) = per_window(&drill, method);
+        let (engine, w) = per_window(drill, method);
         table_row(&[
             method.to_string(),
             format!("{med:.3}"),
@@ -166,7 +174,6 @@ fn standard(c: &mut Criterion) {
             format!("{:.1}", engine.memory_bytes() as f64 / 1e6),
         ]);
     }
-    random_access("standard", &engine);
 }
 
 fn random_access(name: &str, engine: &Engine) {
@@ -411,6 +418,9 @@ fn main() {
     let mut c = Criterion::default().configure_from_args();
     if wants("standard") {
         standard(&mut c);
+    }
+    if wants("standard-table") {
+        standard_table(&standard_drill());
     }
     if wants("reference") {
         reference(&mut c);

@@ -6,8 +6,12 @@
 #   scripts/bench.sh            # everything (about an hour on 2 cores)
 #   scripts/bench.sh native     # benches/engine.rs, the memory peak and benches/viewer.rs
 #   scripts/bench.sh browser    # tests/browser_perf.rs only
+#   scripts/bench.sh ratio [N]  # the standard drill natively, then in headless Chromium, N times
+#                               # (default 5), and each pair's wasm ÷ native per method
 #
-# Timings are wall-clock: run it on a quiet machine, and compare medians.
+# Timings are wall-clock: run it on a quiet machine, and compare medians. This machine's speed
+# changes within minutes, so the wasm ratio is taken from runs side by side (ratio), not from a
+# native run and a browser run ten minutes apart.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
@@ -23,6 +27,33 @@ if [[ "$what" == all || "$what" == native ]]; then
         cargo bench --no-default-features --bench engine
     printf '\n== the viewer ingesting the heavy drill (cargo bench --bench viewer)\n'
     cargo bench --bench viewer
+fi
+
+if [[ "$what" == ratio ]]; then
+    pairs="${2:-5}"
+    native=(cargo bench --no-default-features --bench engine)
+    browser=(cargo test --release --target wasm32-unknown-unknown --no-default-features --test browser_perf)
+    "${native[@]}" --no-run
+    "${browser[@]}" --no-run
+    export WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-900}"
+    # The median of the native table's seven runs and of the browser's three, per method.
+    median() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
+    printf '\n| pair | UTC | method | native s | wasm s | wasm ÷ native |\n| --- | --- | --- | --- | --- | --- |\n'
+    for i in $(seq "$pairs"); do
+        at="$(date -u +%H:%M)"
+        n="$(RESCUEMAP_BENCH=standard-table "${native[@]}" 2>/dev/null)"
+        b="$("${browser[@]}" -- --nocapture b_standard 2>&1)"
+        for method in adaptive empirical previous logodds; do
+            ns="$(awk -F' *[|] *' -v m="$method" '$2 == m { print $3 }' <<<"$n")"
+            ws="$(awk -v m="$method" '$1 == "standard" && $2 == m":" { print $4 }' <<<"$b" | median)"
+            if [[ -z "$ns" || -z "$ws" ]]; then
+                echo "pair $i: no $method figure (native: '$ns', wasm: '$ws')" >&2
+                exit 1
+            fi
+            awk -v i="$i" -v at="$at" -v m="$method" -v n="$ns" -v w="$ws" \
+                'BEGIN { printf "| %s | %s | %s | %.3f | %.3f | %.2f |\n", i, at, m, n, w, w / n }'
+        done
+    done
 fi
 
 if [[ "$what" == all || "$what" == browser ]]; then
