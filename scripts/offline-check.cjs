@@ -5,6 +5,8 @@
 // service worker in control, its cache must hold every file the build listed in dist/sw.js;
 // then the web server is stopped (process SERVER_PID), the network turned off and the page
 // reloaded, and the viewer must start again (the loading indicator gone, no crash message).
+// First, (0): a browser without WebAssembly SIMD, which the viewer is built with, must get the
+// page's message saying so (this Chromium has SIMD, so the page's probe is made to fail).
 // Usage:
 //   NODE_PATH=target/tools/node_modules node scripts/offline-check.cjs http://127.0.0.1:PORT/ OUT.png SERVER_PID
 const { chromium } = require("playwright-core");
@@ -18,6 +20,19 @@ const browser = await chromium.launch({
   args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync"],
 });
+{
+  // The page's probe is WebAssembly.validate of a one-function SIMD module.
+  const noSimd = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+  await noSimd.addInitScript(() => { WebAssembly.validate = () => false; });
+  const p = await noSimd.newPage();
+  await p.goto(url);
+  await p.waitForFunction(() => getComputedStyle(document.getElementById("crash")).display !== "none", null,
+    { timeout: 30000 }).catch(() => { throw new Error("without SIMD, the page showed no message within 30 s"); });
+  const text = await p.evaluate(() => document.getElementById("crash-text").textContent);
+  if (!/no SIMD/.test(text)) throw new Error(`without SIMD, the page says: ${text}`);
+  console.log(`without SIMD: the page says "${text}"`);
+  await noSimd.close();
+}
 const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
 const page = await context.newPage();
 const started = async (label) => {

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Serves the built dist/ on 127.0.0.1 and runs scripts/offline-check.cjs against it: the viewer
 # must start again from the service worker's cache with the server stopped and the network
-# off. Run after
+# off; and a browser without WebAssembly SIMD must be told so. Run after
 # `trunk build --release` (scripts/screenshot.sh builds it).
 set -euo pipefail
 cd "$(dirname "$0")/.."

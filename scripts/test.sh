@@ -51,7 +51,7 @@ cargo test --locked --release --target wasm32-unknown-unknown --test browser_app
 step "site build and screenshot (trunk build --release, headless Chromium)"
 bash scripts/screenshot.sh
 
-step "the site works offline after the first visit (service worker, headless Chromium)"
+step "the site works offline after the first visit, and tells a browser without SIMD so (headless Chromium)"
 bash scripts/offline-check.sh
 
 step "all tests passed"
