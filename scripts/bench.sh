@@ -3,7 +3,7 @@
 # (benches/engine.rs: criterion, then the tables), the peak memory of the heavy drill in a
 # process of its own, and the same drills in headless Chromium (tests/browser_perf.rs).
 #
-#   scripts/bench.sh            # everything (about an hour on 2 cores)
+#   scripts/bench.sh            # everything (11 min here on 2026-12-24, an hour on slower machines)
 #   scripts/bench.sh native     # benches/engine.rs, the memory peak and benches/viewer.rs
 #   scripts/bench.sh browser    # tests/browser_perf.rs only
 #   scripts/bench.sh ratio [N]  # the standard drill natively, then in headless Chromium, N times
