@@ -88,7 +88,9 @@ pub struct Rays {
 }
 
 impl Fan {
-    /// Starts a scan from `origin` (cell coordinates, [`super::raster::well_inside`] the grid).
+    /// Starts a scan from `origin` (cell coordinates). Rays may be pushed only from an origin
+    /// [`super::raster::well_inside`] the grid; the scan labels begin a scan from outside it all
+    /// the same, and push none.
     pub fn begin(&mut self, origin: [f64; 2], grid: &GridSpec) -> Rays {
         let (w, h) = (grid.width as i64, grid.height as i64);
         let frame = |ma: f64, na: f64, sm: i64, sn: i64, rows: i64| Frame {
