@@ -1,7 +1,7 @@
 //! The viewer's state and its frame: files in, work slices for the engines, the snapshot of
 //! the shown window (computed only when the window or the method changes), the panels, and
 //! the commands the widgets emitted, applied once at the end of the frame. The layout is in
-//! [`super::layout`], saving in [`super::save`].
+//! `super::layout`, saving in [`super::save`].
 
 use super::command::Command;
 use super::intake::{Delivery, Intake, adds_to_open};

@@ -218,7 +218,7 @@ impl Iterator for CellWalk {
 /// it for them.
 const MARGIN_CELLS: f64 = 1e-6;
 
-/// Whether a point in cell coordinates lies inside the grid by [`MARGIN_CELLS`].
+/// Whether a point in cell coordinates lies inside the grid by `MARGIN_CELLS`.
 #[inline]
 pub fn well_inside(grid: &GridSpec, uv: [f64; 2]) -> bool {
     let [u, v] = uv;

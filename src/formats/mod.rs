@@ -6,7 +6,7 @@
 //! touches the file system. The interchange format (`rescuemap-drill/1`) is documented for
 //! exporter authors in `docs/formats.md`.
 //!
-//! Each file goes to the first [`Importer`] that accepts it (a quick look at its name and
+//! Each file goes to the first `Importer` that accepts it (a quick look at its name and
 //! first bytes), in a fixed order that reads the manifest before the tables that depend on
 //! its nodes and frame. Bad input comes back as a [`FormatError`] that names the file and
 //! the line; rows that can be skipped are, and [`Loaded::warnings`] says where.
