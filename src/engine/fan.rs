@@ -353,10 +353,26 @@ fn union(frame: &Frame, first: &Ray, last: &Ray, from: usize, to: usize, marks: 
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::engine::raster::{exit_point, inside, well_inside};
     use crate::rng::Rng;
+
+    /// The movable and obstacle marks (indexed like `grid`) of the one ray of a fan from
+    /// `origin` to `end` with its surface at `surface`, or none.
+    pub(crate) fn one_ray_marks(
+        grid: &GridSpec,
+        origin: [f64; 2],
+        end: [f64; 2],
+        surface: Option<[f64; 2]>,
+    ) -> (Vec<u8>, Vec<u8>) {
+        let mut fan = Fan::default();
+        let mut rays = fan.begin(origin, grid);
+        rays.push(end, surface);
+        let (mut movable, mut obstacle) = (vec![0u8; grid.len()], vec![0u8; grid.len()]);
+        fan.mark(rays, &mut movable, &mut obstacle);
+        (movable, obstacle)
+    }
 
     /// Every ray marked on its own, for comparison with the bundles.
     fn one_by_one(rays: &Rays, movable: &mut [u8], obstacle: &mut [u8]) {
@@ -393,14 +409,7 @@ mod tests {
                         continue;
                     }
                     let cell = grid.index(surface[0] as usize, surface[1] as usize);
-                    let marks = |surface: Option<[f64; 2]>| {
-                        let mut fan = Fan::default();
-                        let mut rays = fan.begin(origin, &grid);
-                        rays.push(end, surface);
-                        let (mut movable, mut obstacle) = (vec![0u8; grid.len()], vec![0u8; grid.len()]);
-                        fan.mark(rays, &mut movable, &mut obstacle);
-                        (movable, obstacle)
-                    };
+                    let marks = |surface: Option<[f64; 2]>| one_ray_marks(&grid, origin, end, surface);
                     let (movable, obstacle) = marks(Some(surface));
                     let case = format!("from {origin:?} along ({dx}, {dy}), surface at {surface:?}");
                     assert_eq!(obstacle[cell], 1, "{case}: the surface's cell is the obstacle");

@@ -504,11 +504,7 @@ mod tests {
     /// The cells of the scan labels' ray from `a` to `p` ([`super::super::fan::Fan`]), with the
     /// cell that holds p or without it (there the ray's surface), in index order.
     fn ray_cells(g: &GridSpec, a: [f64; 2], p: [f64; 2], to_end: bool) -> Vec<usize> {
-        let mut fan = super::super::fan::Fan::default();
-        let mut rays = fan.begin(a, g);
-        rays.push(p, (!to_end).then_some(p));
-        let (mut movable, mut obstacle) = (vec![0u8; g.len()], vec![0u8; g.len()]);
-        fan.mark(rays, &mut movable, &mut obstacle);
+        let (movable, _) = super::super::fan::tests::one_ray_marks(g, a, p, (!to_end).then_some(p));
         (0..g.len()).filter(|&c| movable[c] == 1).collect()
     }
 
