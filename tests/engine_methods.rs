@@ -113,6 +113,9 @@ fn displaced_scans_come_back(block: &common::BlockDrill, seed: u64) {
     let field = snap.map.boundary_field();
     let config = engine.config();
     let params = surface::SurfaceParams { threshold: 0.0, min_margin: f64::NEG_INFINITY, ..config.surface };
+    let mut bounds = vec![f32::NAN; field.len()];
+    let grid = config.grid;
+    surface::agreement_bounds_within(&grid, &field, [0, 0, grid.width, grid.height], &params, &mut bounds);
     // Every 7th scan that sees a corner, displaced by (1.4, −1.1) m from its true position: the search must bring
     // each back within one cell (1 m) of the truth.
     let offset = [1.4, -1.1];
@@ -130,7 +133,7 @@ fn displaced_scans_come_back(block: &common::BlockDrill, seed: u64) {
         let truth = block.scan_truth[i];
         let displaced = [truth[0] + offset[0], truth[1] + offset[1]];
         let (shift, _turn, _score) =
-            surface::place_scan(&config.grid, &field, &normals, displaced, 2.0, &params).unwrap();
+            surface::place_scan(&grid, (&field, &bounds), &normals, displaced, 2.0, &params).unwrap();
         let err = ((shift[0] + offset[0]).powi(2) + (shift[1] + offset[1]).powi(2)).sqrt();
         worst = worst.max(err);
         tried += 1;

@@ -897,6 +897,24 @@ impl FieldLattice {
         out
     }
 
+    /// The sum, in f64, of `bounds` (a value per cell, indexed as the field is) at the lower
+    /// corner of each point of these two axes that is inside: of the cell whose four corners
+    /// [`FieldLattice::sample`] interpolates. NaN when the lattice looks points up one by one
+    /// instead, or `bounds` does not cover the grid: then it bounds nothing.
+    #[inline(always)]
+    pub fn corner_sum(&self, bounds: &[f32], (x, y): (&AxisLanes, &AxisLanes)) -> f64 {
+        if !self.lanes || bounds.len() < self.grid.len() {
+            return f64::NAN;
+        }
+        let mut sum = 0.0;
+        for i in 0..CHUNK {
+            // A lane outside has corner 0 (see `sample`), a cell of the grid like any other.
+            let b = bounds[x.at[i] + y.at[i]];
+            sum += if x.inside[i] & y.inside[i] { b as f64 } else { 0.0 };
+        }
+        sum
+    }
+
     /// M − α into `m` and ∇M into `gx`, `gy` for the points of these two axes that are inside,
     /// and which those are; the lanes of the others are left as they were. Bit for bit
     /// [`sample_field`] of each point.

@@ -301,8 +301,9 @@ pub struct Engine {
     /// The map the filter and anti-aliasing score against, refreshed every `prior_every`
     /// windows.
     prior: Option<Prior>,
-    /// The boundary field placement reads, filled around each window's scans only.
-    field: Option<Vec<f32>>,
+    /// The boundary field placement reads, filled around each window's scans only, and the
+    /// bounds of the agreements in it (`surface::agreement_bounds_within`), filled with it.
+    field: Option<(Vec<f32>, Vec<f32>)>,
     /// A window whose ingest has begun and not finished ([`Engine::ingest_part`]).
     pending: Option<PendingWindow>,
 }
@@ -392,7 +393,7 @@ impl Engine {
             + self.deltas.iter().map(WindowDelta::heap_bytes).sum::<usize>()
             + self.labeler.grid.len() * 12
             + self.prior.as_ref().map_or(0, |p| p.layers.heap_bytes())
-            + self.field.as_ref().map_or(0, |f| f.len() * 4)
+            + self.field.as_ref().map_or(0, |(f, b)| (f.len() + b.len()) * 4)
     }
 
     /// The scales s_l the filter's normalised weights divide (raw w_l = normalised w_l / s_l).
@@ -790,14 +791,14 @@ impl Engine {
         if scans.is_empty() {
             return out;
         }
-        // The map's boundary field where the search can read it: around each scan, its
-        // farthest hit plus the farthest the search moves it, plus the bilinear neighbours.
-        let field = self.field.get_or_insert_with(|| vec![0.0; grid.len()]);
+        // The map's boundary field where the search can read it: around each scan's hits, as
+        // far as the search moves them, plus the bilinear neighbours.
+        let (field, bounds) = self.field.get_or_insert_with(|| (vec![0.0; grid.len()], vec![f32::NAN; grid.len()]));
         for (_, pose, normals) in &scans {
-            let far = normals.iter().map(|h| libm::hypot(h.rel[0], h.rel[1])).fold(0.0, f64::max);
-            let reach = far + surface::search_reach_m(pose.sigma_m, grid.cell_m, &params) + 2.0 * grid.cell_m;
-            let [u0, v0] = grid.cell_from_world([pose.xy[0] - reach, pose.xy[1] - reach]);
-            let [u1, v1] = grid.cell_from_world([pose.xy[0] + reach, pose.xy[1] + reach]);
+            let [x0, y0, x1, y1] = surface::search_box_m(normals, pose.xy, pose.sigma_m, grid.cell_m, &params);
+            let margin = 2.0 * grid.cell_m;
+            let [u0, v0] = grid.cell_from_world([x0 - margin, y0 - margin]);
+            let [u1, v1] = grid.cell_from_world([x1 + margin, y1 + margin]);
             // ±∞ clamp to the grid's edges; NaN (a pose without a position) to nothing.
             let clamp = |u: f64, n: usize| if u.is_nan() { 0 } else { u.clamp(0.0, n as f64) as usize };
             let rect = [
@@ -807,10 +808,11 @@ impl Engine {
                 clamp(v1.ceil() + 1.0, grid.height),
             ];
             FusedMap::boundary_field_within(prior, weights, rect, field);
+            surface::agreement_bounds_within(&grid, field, rect, &params, bounds);
         }
         for (node, pose, normals) in scans {
             if let Some((shift, turn, score)) =
-                surface::place_scan(&grid, field, &normals, pose.xy, pose.sigma_m, &params)
+                surface::place_scan(&grid, (field, bounds), &normals, pose.xy, pose.sigma_m, &params)
             {
                 out.push(Placement {
                     node,

@@ -153,6 +153,9 @@ impl Turned {
 struct TurnCache<'a> {
     hits: &'a [HitNormal],
     turned: Vec<Turned>,
+    /// Whether the search bounds these hits' agreements by the field's bounds before scoring
+    /// them (see `search`).
+    bounded: bool,
 }
 
 /// A set of hits turned and posed: what [`agreement_sum`] scores.
@@ -163,8 +166,8 @@ struct Posed<'a> {
 }
 
 impl<'a> TurnCache<'a> {
-    fn new(hits: &'a [HitNormal]) -> TurnCache<'a> {
-        TurnCache { hits, turned: Vec::new() }
+    fn new(hits: &'a [HitNormal], bounded: bool) -> TurnCache<'a> {
+        TurnCache { hits, turned: Vec::new(), bounded }
     }
 
     /// The hits turned by `turn` about a scanner at `origin` (the pose's, shift included).
@@ -185,17 +188,18 @@ impl<'a> TurnCache<'a> {
 }
 
 /// The sum of the agreements of the posed hits with `field` (M − α over the grid), in hit order
-/// (hits outside the grid add nothing), counting the hits posed into `scored`. After every
-/// [`CHUNK`] hits `give_up(sum so far, hits left)` may end the sum early: then None. The hits of
-/// a chunk are looked up and their agreements evaluated side by side, the same values as one
+/// (hits outside the grid add nothing), counting the hits posed into `scored`. `bound` is
+/// [`agreement_bound`] of all the hits (NaN for none); after every [`CHUNK`] hits
+/// `give_up(sum so far, hits left, their bound)` may end the sum early: then None. The hits of a
+/// chunk are looked up and their agreements evaluated side by side, the same values as one
 /// `sample_field` and one `agreement` call per hit.
 fn agreement_sum(
-    lattice: &FieldLattice,
-    field: &[f32],
+    (lattice, field, bounds): (&FieldLattice, &[f32], &[f32]),
     hits: &Posed,
     d0_m: f32,
+    mut bound: f64,
     scored: &mut usize,
-    mut give_up: impl FnMut(f32, usize) -> bool,
+    mut give_up: impl FnMut(f32, usize, f64) -> bool,
 ) -> Option<f32> {
     let mut acc = 0.0f32;
     let mut left = hits.turned.len;
@@ -212,11 +216,90 @@ fn agreement_sum(
         let count = left.min(CHUNK);
         left -= count;
         *scored += count;
-        if left > 0 && give_up(acc, left) {
-            return None;
+        if left > 0 {
+            if !bound.is_nan() {
+                bound -= lattice.corner_sum(bounds, (x, y));
+            }
+            if give_up(acc, left, bound) {
+                return None;
+            }
         }
     }
     Some(acc)
+}
+
+/// The sum of `bounds` over the posed hits: at least the sum of their agreements, up to the
+/// rounding that [`search`]'s slack covers; NaN when `bounds` bounds nothing.
+fn agreement_bound(lattice: &FieldLattice, bounds: &[f32], hits: &Posed) -> f64 {
+    hits.x.iter().zip(hits.y).map(|(x, y)| lattice.corner_sum(bounds, (x, y))).sum()
+}
+
+/// For each cell of `rect` (columns x0..x1, rows y0..y1) whose bilinear square, the cell and
+/// its neighbours to +x and +y, lies in it: an upper bound of the agreement (`agreement`, with
+/// `params.d0_m`) of any hit whose lookup in `field` interpolates that square, whatever its
+/// normal, into `bounds` at the cell's index. The square's M − α lies between its corners'
+/// values and each component of ∇M between its two edges' differences, so |M − α| / |∇M| is at
+/// least the corners' smallest magnitude (0 if they change sign) over the steepest gradient
+/// the edges allow, and the agreement at most e^(−d²/(2·d₀²)) of that d. A square with a corner
+/// that is not a number or beyond ±10³⁰, or a d₀ that is not a positive number, bounds nothing:
+/// NaN. The other cells of `bounds` are left as they were.
+pub fn agreement_bounds_within(
+    grid: &GridSpec,
+    field: &[f32],
+    [x0, y0, x1, y1]: [usize; 4],
+    params: &SurfaceParams,
+    bounds: &mut [f32],
+) {
+    let w = grid.width;
+    let d0 = params.d0_m as f32 as f64;
+    let cell = grid.cell_m;
+    let (x1, y1) = (x1.min(w), y1.min(grid.height));
+    if x0 + 1 >= x1 {
+        return;
+    }
+    let sane = d0 > 0.0 && d0.is_finite() && cell > 0.0;
+    let (inv_cell, inv_two_d0_sq) = (1.0 / cell, 1.0 / (2.0 * d0 * d0));
+    for y in y0..y1.saturating_sub(1) {
+        // The square's rows y and y + 1, from its column x0 to x1 − 1.
+        let (Some(lower), Some(upper), Some(out)) = (
+            field.get(y * w + x0..y * w + x1),
+            field.get((y + 1) * w + x0..(y + 1) * w + x1),
+            bounds.get_mut(y * w + x0..y * w + x1 - 1),
+        ) else {
+            return;
+        };
+        for (j, b) in out.iter_mut().enumerate() {
+            let [v00, v10, v01, v11] = [lower[j], lower[j + 1], upper[j], upper[j + 1]].map(|v| v as f64);
+            let lo = v00.min(v10).min(v01).min(v11);
+            let hi = v00.max(v10).max(v01).max(v11);
+            let least = if lo > 0.0 {
+                lo
+            } else if hi < 0.0 {
+                -hi
+            } else {
+                0.0
+            };
+            let gx = (v10 - v00).abs().max((v11 - v01).abs()) * inv_cell;
+            let gy = (v01 - v00).abs().max((v11 - v10).abs()) * inv_cell;
+            let steepest = (gx * gx + gy * gy).sqrt();
+            // d shrunk for the f32 rounding of M − α and ∇M (a few parts in 10⁷ of the corners'
+            // values, which are at most `least` plus twice `steepest` cells), and
+            // e^s ≥ 1 + s + s²/2 + s³/6 for s ≥ 0 instead of an exponential.
+            let d = (least / steepest * (1.0 - 1e-3) - 1e-3 * cell).max(0.0);
+            let s = d * d * inv_two_d0_sq;
+            let bound = (1.0 + 1e-4) / (1.0 + s * (1.0 + s / 2.0 * (1.0 + s / 3.0)));
+            // (`min` and `max` pass over NaN: the corners are checked on their own.)
+            let finite = lo.abs() <= 1e30 && hi.abs() <= 1e30 && !(v00 + v10 + v01 + v11).is_nan();
+            *b = if !(sane && finite) {
+                f32::NAN
+            } else if steepest == 0.0 {
+                // Equal corners: ∇M is exactly 0 across the square, and so is the agreement.
+                0.0
+            } else {
+                bound as f32
+            };
+        }
+    }
 }
 
 /// The search's σ of the pose error, its largest coarse shift per axis and its coarse step.
@@ -234,6 +317,33 @@ pub fn search_reach_m(sigma_m: f64, cell_m: f64, params: &SurfaceParams) -> f64 
     std::f64::consts::SQRT_2 * (max_shift + 0.5 * coarse_step.abs())
 }
 
+/// The box (min x, min y, max x, max y, metres) that holds every point [`place_scan`] looks up
+/// for these hits of a scan logged at `xy`: a hit at r from the scanner moves by the origin's
+/// shift ([`search_reach_m`]) and, turned with the scan, by at most r times the largest turn
+/// (the coarse turns' and a fine step beyond; at most 2r, the chord of any turn). Empty
+/// (min above max) for no hits. A caller that computes the field only there adds the bilinear
+/// cells.
+pub fn search_box_m(
+    normals: &[HitNormal],
+    xy: [f64; 2],
+    sigma_m: f64,
+    cell_m: f64,
+    params: &SurfaceParams,
+) -> [f64; 4] {
+    let reach = search_reach_m(sigma_m, cell_m, params);
+    let (max_turn, coarse_turn) = (params.max_turn_rad.abs(), params.coarse_turn_rad.abs());
+    let turn = max_turn.min(MAX_STEPS * coarse_turn) + coarse_turn / 3.0;
+    // (NaN takes the chord's bound.)
+    let chord = if turn < 2.0 { turn } else { 2.0 };
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for h in normals {
+        let r = reach + libm::hypot(h.rel[0], h.rel[1]) * chord;
+        let p = [xy[0] + h.rel[0], xy[1] + h.rel[1]];
+        b = [b[0].min(p[0] - r), b[1].min(p[1] - r), b[2].max(p[0] + r), b[3].max(p[1] + r)];
+    }
+    b
+}
+
 /// (shift, turn, mean agreement) of a placed scan.
 pub type PlacedPose = ([f64; 2], f64, f64);
 
@@ -241,20 +351,20 @@ pub type PlacedPose = ([f64; 2], f64, f64);
 /// pose well away from it comes close.
 pub fn place_scan(
     grid: &GridSpec,
-    field: &[f32],
+    (field, bounds): (&[f32], &[f32]),
     normals: &[HitNormal],
     xy: [f64; 2],
     sigma_m: f64,
     params: &SurfaceParams,
 ) -> Option<PlacedPose> {
-    search(grid, field, normals, xy, sigma_m, params, true).0
+    search(grid, (field, bounds), normals, xy, sigma_m, params, true).0
 }
 
 /// [`place_scan`], giving up on hopeless poses early only when `prunes`; also returns the best
 /// pose's log posterior and its rival's, and the number of hits scored.
 fn search(
     grid: &GridSpec,
-    field: &[f32],
+    (field, bounds): (&[f32], &[f32]),
     normals: &[HitNormal],
     xy: [f64; 2],
     sigma_m: f64,
@@ -269,18 +379,26 @@ fn search(
     // The coarse pass scores every second normal (half the work); the fine pass and the
     // verdict use them all.
     let sparse: Vec<HitNormal> = normals.iter().step_by(2).copied().collect();
-    let (mut coarse_hits, mut fine_hits) = (TurnCache::new(&sparse), TurnCache::new(normals));
+    // The coarse poses lie up to several metres apart, and most of them are hopeless at once;
+    // the fine ones lie within a coarse step of the best and score alike, so that bounding them
+    // first would cost more than it saves.
+    let (mut coarse_hits, mut fine_hits) = (TurnCache::new(&sparse, true), TurnCache::new(normals, false));
     let mut scored = 0;
     // Log posterior of a pose, β·n·(a − 1) plus the log error densities, and its mean agreement
     // a; or, when the pose cannot reach `floor`, Err(an upper bound of its log posterior). Every
-    // hit's agreement is at most 1, so the hits not yet scored can add at most one each: once
-    // that bound falls below the floor, the rest is not computed. The slack covers the f32
-    // rounding of the sum (under 2·10⁻⁴ for 40 hits, growing as n²), so the bound is never below the
-    // exact score and a pose given up on could not have reached the floor. Without a positive
-    // β the bound does not hold, and nothing is given up.
+    // hit's agreement is at most 1, and at most `bounds` at the cell it is looked up in
+    // (`agreement_bounds_within`), so the hits not yet scored can add at most the smaller of
+    // their count and their bounds' sum: once that bound falls below the floor, the rest is not
+    // computed, and a pose whose bounds alone fall below it is not scored at all. The slack
+    // covers the f32 rounding of the sum (under 2·10⁻⁴ for 40 hits, growing as n²), so the bound
+    // is never below the exact score and a pose given up on could not have reached the floor.
+    // Without a positive β the bound does not hold, and nothing is given up. Where the bounds
+    // bound nothing (NaN: a field that is not a number somewhere near the hits), the count
+    // alone decides, after the first chunk as ever, so that the same poses end the same way.
     let prunes = prunes && params.beta > 0.0;
     let lattice = FieldLattice::new(grid, field);
     let mut score_with = |hits: &mut TurnCache, turn: f64, shift: [f64; 2], floor: f64| -> Result<(f64, f64), f64> {
+        let bounded = prunes && hits.bounded;
         // A hit lies at (xy + shift) + r.
         let hits = hits.pose(&lattice, turn, [xy[0] + shift[0], xy[1] + shift[1]]);
         let n = hits.turned.len as f64;
@@ -289,9 +407,15 @@ fn search(
         let score = |a: f64| params.beta * n * (a - 1.0) + log_prior;
         // Each of the n f32 additions rounds by at most half an ulp of a sum no larger than n.
         let slack = 1e-3 + n * n * 1.2e-7;
+        let all = if bounded { agreement_bound(&lattice, bounds, &hits) } else { f64::NAN };
+        let upfront = score((all + slack) / n);
+        if bounded && upfront < floor {
+            return Err(upfront);
+        }
         let mut bound = f64::NAN;
-        let acc = agreement_sum(&lattice, field, &hits, d0, &mut scored, |acc, left| {
-            let most = acc as f64 + left as f64 * (1.0 + 1e-4) + slack;
+        let acc = agreement_sum((&lattice, field, bounds), &hits, d0, all, &mut scored, |acc, left, rest| {
+            // (`min` takes the count where the bounds are NaN.)
+            let most = acc as f64 + (left as f64 * (1.0 + 1e-4)).min(rest) + slack;
             bound = score(most / n);
             prunes && bound < floor
         });
@@ -531,6 +655,7 @@ pub fn vote_scan(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::layers::sample_field;
     use crate::engine::raster::cell_coords;
     use crate::rng::Rng;
 
@@ -570,6 +695,15 @@ mod tests {
                 HitNormal { rel: rotate([p[0] - scanner[0], p[1] - scanner[1]]), normal: rotate(n) }
             })
             .collect()
+    }
+
+    /// A [`corner_scan`] from near (12, 12), slightly turned, and the pose it was logged at,
+    /// 1.5 m off (σ) along each axis.
+    fn logged_corner_scan(rng: &mut Rng) -> (Vec<HitNormal>, [f64; 2]) {
+        let scanner = [rng.range(8.0, 16.0), rng.range(8.0, 16.0)];
+        let turn = rng.gaussian(0.0, 0.05);
+        let normals = corner_scan(rng, scanner, turn);
+        (normals, [scanner[0] + rng.gaussian(0.0, 1.5), scanner[1] + rng.gaussian(0.0, 1.5)])
     }
 
     #[test]
@@ -633,16 +767,110 @@ mod tests {
         }
     }
 
+    /// [`agreement_bounds_within`] over the whole grid.
+    fn bounds_of(grid: &GridSpec, field: &[f32], params: &SurfaceParams) -> Vec<f32> {
+        let mut bounds = vec![f32::NAN; grid.len()];
+        agreement_bounds_within(grid, field, [0, 0, grid.width, grid.height], params, &mut bounds);
+        bounds
+    }
+
+    #[test]
+    fn no_agreement_within_a_square_exceeds_its_bound() {
+        // Fields of smooth steps, of noise, of plateaus with flat squares, and of values that
+        // differ by a few ulps; points anywhere in the squares, their corners and edges
+        // included; normals of every direction; d₀ of 0.3 to 3 m on cells of 0.5 and 1 m.
+        let mut rng = Rng::new(5);
+        let mut worst: f64 = 0.0;
+        for case in 0..60 {
+            let cell_m = [1.0, 0.5][case % 2];
+            let grid = GridSpec { min_x: -3.0, min_y: 2.0, cell_m, width: 24, height: 17 };
+            let field: Vec<f32> = (0..grid.len())
+                .map(|i| {
+                    let (x, y) = grid.coords(i);
+                    match case % 4 {
+                        0 => (2.0 * ((x as f64 * 0.7 - y as f64 * 0.4 - 3.0) / 2.0).tanh()) as f32,
+                        1 => rng.range(-5.0, 5.0) as f32,
+                        2 => [-2.0, 0.0, 1.5][(x / 5 + y / 4) % 3],
+                        _ => 1.0 + (rng.below(4) as f32) * f32::EPSILON,
+                    }
+                })
+                .collect();
+            let params = SurfaceParams { d0_m: rng.range(0.3, 3.0), ..SurfaceParams::default() };
+            let bounds = bounds_of(&grid, &field, &params);
+            for _ in 0..3000 {
+                let (cx, cy) = (rng.below(grid.width - 1), rng.below(grid.height - 1));
+                let t = |rng: &mut Rng| [0.0, 1.0, 0.5, rng.range(0.0, 1.0)][rng.below(4)];
+                let (tx, ty) = (t(&mut rng), t(&mut rng));
+                // The point at (cx + tx, cy + ty) on the lattice of cell centres.
+                let xy = [grid.min_x + (cx as f64 + 0.5 + tx) * cell_m, grid.min_y + (cy as f64 + 0.5 + ty) * cell_m];
+                let Some((m, g)) = sample_field(&grid, &field, xy) else { continue };
+                // The square the lookup interpolated is the one whose lower corner holds the
+                // point (a point on an upper edge may belong to the next one).
+                let u = [(xy[0] - grid.min_x) / cell_m - 0.5, (xy[1] - grid.min_y) / cell_m - 0.5];
+                let at = u[0].floor() as usize + u[1].floor() as usize * grid.width;
+                let angle = rng.range(0.0, std::f64::consts::TAU);
+                let n = [angle.cos() as f32, angle.sin() as f32];
+                let a = crate::engine::normals::agreement(m, g, n, params.d0_m as f32);
+                let bound = bounds[at];
+                assert!(bound.is_finite() && a <= bound, "case {case}: agreement {a} above the bound {bound}");
+                worst = worst.max(a as f64 / bound.max(1e-30) as f64);
+            }
+        }
+        // The bounds are not all loose.
+        assert!(worst > 0.9, "the largest agreement reached {worst} of its bound");
+        // A square with a corner that is not a number bounds nothing.
+        let grid = GridSpec { min_x: 0.0, min_y: 0.0, cell_m: 1.0, width: 4, height: 4 };
+        let mut field = vec![1.0f32; 16];
+        field[5] = f32::NAN;
+        let bounds = bounds_of(&grid, &field, &SurfaceParams::default());
+        for (i, b) in bounds.iter().enumerate() {
+            let (x, y) = grid.coords(i);
+            let touches = (x == 0 || x == 1) && (y == 0 || y == 1);
+            assert_eq!(b.is_nan(), touches || x == 3 || y == 3, "cell {x}, {y}: {b}");
+        }
+    }
+
+    #[test]
+    fn the_search_reads_the_field_only_within_its_box() {
+        // The field outside the box of each search (and its bilinear cells) not a number: the
+        // same verdicts and log posteriors as with the whole field.
+        let (grid, field) = l_building();
+        let mut rng = Rng::new(12);
+        for case in 0..60 {
+            let (normals, logged) = logged_corner_scan(&mut rng);
+            let params = SurfaceParams {
+                max_turn_rad: [6f64, 12.0, 1.0][case % 3].to_radians(),
+                coarse_step_m: [1.0, 0.7, 1.3][case % 3],
+                ..SurfaceParams::default()
+            };
+            let sigma = rng.range(0.5, 2.5);
+            let [x0, y0, x1, y1] = search_box_m(&normals, logged, sigma, grid.cell_m, &params);
+            let near = |x: f64, y: f64| x >= x0 - 2.0 && x <= x1 + 2.0 && y >= y0 - 2.0 && y <= y1 + 2.0;
+            let (mut part, mut outside) = (field.clone(), 0);
+            for (i, v) in part.iter_mut().enumerate() {
+                let (x, y) = grid.coords(i);
+                if !near(x as f64 + 0.5, y as f64 + 0.5) {
+                    *v = f32::NAN;
+                    outside += 1;
+                }
+            }
+            assert!(outside > 0, "case {case}: the box holds the whole grid");
+            let full =
+                search(&grid, (&field, &bounds_of(&grid, &field, &params)), &normals, logged, sigma, &params, true);
+            let within =
+                search(&grid, (&part, &bounds_of(&grid, &part, &params)), &normals, logged, sigma, &params, true);
+            assert_eq!(within.0, full.0, "case {case}");
+            assert_eq!(within.1.map(f64::to_bits), full.1.map(f64::to_bits), "case {case}");
+        }
+    }
+
     #[test]
     fn giving_up_on_hopeless_poses_changes_no_placement() {
         let (grid, field) = l_building();
         let mut rng = Rng::new(11);
-        let (mut scored_pruned, mut scored_full, mut placed) = (0, 0, 0);
+        let (mut scored_pruned, mut scored_full, mut scored_unbounded, mut placed) = (0, 0, 0, 0);
         for case in 0..200 {
-            let scanner = [rng.range(8.0, 16.0), rng.range(8.0, 16.0)];
-            let turn = rng.gaussian(0.0, 0.05);
-            let normals = corner_scan(&mut rng, scanner, turn);
-            let logged = [scanner[0] + rng.gaussian(0.0, 1.5), scanner[1] + rng.gaussian(0.0, 1.5)];
+            let (normals, logged) = logged_corner_scan(&mut rng);
             let params = SurfaceParams {
                 beta: [0.5, 2.0, 0.1][case % 3],
                 threshold: if case % 2 == 0 { 0.0 } else { 0.6 },
@@ -650,19 +878,29 @@ mod tests {
                 ..SurfaceParams::default()
             };
             let sigma = rng.range(0.5, 2.5);
-            let (pruned, scores, a) = search(&grid, &field, &normals, logged, sigma, &params, true);
-            let (full, full_scores, b) = search(&grid, &field, &normals, logged, sigma, &params, false);
+            let (bounds, none) = (bounds_of(&grid, &field, &params), vec![f32::NAN; grid.len()]);
+            let (pruned, scores, a) = search(&grid, (&field, &bounds), &normals, logged, sigma, &params, true);
+            let (full, full_scores, b) = search(&grid, (&field, &bounds), &normals, logged, sigma, &params, false);
+            let (unbounded, unbounded_scores, c) =
+                search(&grid, (&field, &none), &normals, logged, sigma, &params, true);
             assert_eq!(pruned, full, "case {case}");
+            assert_eq!(unbounded, full, "case {case}");
             // The same log posteriors of the best pose and its rival, bit for bit.
             assert_eq!(scores.map(f64::to_bits), full_scores.map(f64::to_bits), "case {case}");
+            assert_eq!(unbounded_scores.map(f64::to_bits), full_scores.map(f64::to_bits), "case {case}");
             placed += pruned.is_some() as usize;
             scored_pruned += a;
             scored_full += b;
+            scored_unbounded += c;
         }
-        println!("{placed} of 200 placed; {scored_pruned} of {scored_full} hits scored with the shortcut");
-        // Both verdicts occur, and the shortcut does save work.
+        println!(
+            "{placed} of 200 placed; hits scored: {scored_pruned} with the bounds, {scored_unbounded} with the \
+             count alone, {scored_full} without giving up"
+        );
+        // Both verdicts occur, and each shortcut does save work.
         assert!((20..180).contains(&placed), "{placed} of 200 placed");
-        assert!(scored_pruned * 10 < scored_full * 9, "{scored_pruned} of {scored_full} hits scored");
+        assert!(scored_unbounded * 10 < scored_full * 9, "{scored_unbounded} of {scored_full} hits scored");
+        assert!(scored_pruned * 10 < scored_unbounded * 9, "{scored_pruned} of {scored_unbounded} hits scored");
     }
 
     #[test]
