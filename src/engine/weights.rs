@@ -179,13 +179,55 @@ pub struct HitEvidence {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinkEvidence {
     pub heard: bool,
-    pub cells: Vec<[f32; 4]>,
+    cells: Vec<[f32; 4]>,
+    /// The cells [`CHUNK`] at a time, by layer: `lanes[k][l][i]` is layer l of cell
+    /// k·CHUNK + i, the last chunk filled up with the first cell (which leaves the largest
+    /// of the cells' M̂ as it is).
+    lanes: Vec<[[f32; CHUNK]; 4]>,
 }
 
 impl LinkEvidence {
     /// Every cell the link crosses.
     pub fn new(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
-        LinkEvidence { heard, cells }
+        let mut lanes = vec![[[0.0; CHUNK]; 4]; cells.len().div_ceil(CHUNK)];
+        for (k, chunk) in lanes.iter_mut().enumerate() {
+            for i in 0..CHUNK {
+                let c = cells.get(k * CHUNK + i).unwrap_or(&cells[0]);
+                for (layer, v) in chunk.iter_mut().zip(c) {
+                    layer[i] = *v;
+                }
+            }
+        }
+        LinkEvidence { heard, cells, lanes }
+    }
+
+    /// The cells' normalised layers, in the link's order.
+    pub fn cells(&self) -> &[[f32; 4]] {
+        &self.cells
+    }
+
+    /// The largest M̂ + α of the cells under the signed weights `w`, −∞ for none: each cell's
+    /// `Σ_l w_l·c_l` summed in layer order (a NaN one passed over, as `f32::max` does).
+    /// [`CHUNK`] cells side by side, each lane keeping the largest of its own: the largest of
+    /// a set is the same whatever the order it is taken in, up to the sign of a zero, which
+    /// `max − α` keeps only where α is 0, and adding that ±0 to the link's term leaves it as
+    /// it was.
+    fn largest(&self, w: &[f32; 4]) -> f32 {
+        let mut best = [f32::NEG_INFINITY; CHUNK];
+        for [c0, c1, c2, c3] in &self.lanes {
+            // One operation per loop, so that the lanes stay side by side in vector registers;
+            // the same sum, from −0, as `(0..4).map(|l| w[l] * c[l]).sum::<f32>()`.
+            let mut t = [-0.0f32; CHUNK];
+            for (c, wl) in [c0, c1, c2, c3].into_iter().zip(w) {
+                for (t, c) in t.iter_mut().zip(c) {
+                    *t += wl * c;
+                }
+            }
+            for (b, t) in best.iter_mut().zip(t) {
+                *b = b.max(t);
+            }
+        }
+        best.into_iter().fold(f32::NEG_INFINITY, f32::max)
     }
 
     /// Without the dominated cells: with non-negative weights a cell no larger than another in
@@ -195,7 +237,7 @@ impl LinkEvidence {
     /// particles, the reference's brute force) and not for a handful of sigma points.
     pub fn pruned(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
         let keep = undominated(&cells);
-        LinkEvidence { heard, cells: keep.into_iter().map(|i| cells[i]).collect() }
+        LinkEvidence::new(heard, keep.into_iter().map(|i| cells[i]).collect())
     }
 }
 
@@ -695,8 +737,7 @@ fn log_likelihood(params: &FilterParams, nw: usize, x: &WeightVector, ev: &Evide
         let mut l_np = 0.0f64;
         let mut n = 0usize;
         for link in &ev.links {
-            let max =
-                link.cells.iter().map(|c| (0..4).map(|l| w[l] * c[l]).sum::<f32>()).fold(f32::NEG_INFINITY, f32::max);
+            let max = link.largest(&w);
             if !max.is_finite() {
                 continue;
             }
@@ -749,6 +790,26 @@ fn resample(particles: &mut Vec<WeightVector>, log_w: &mut [f64], rng: &mut Rng)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_links_largest_cell_is_the_plain_maximum() {
+        // Links of 0 to 20 cells (chunks full, partial and none), with zeros of both signs,
+        // infinities and NaN among the layers, under weights of both signs and zeros.
+        let mut rng = crate::rng::Rng::new(8);
+        let specials = [0.0, -0.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 1.0];
+        for case in 0..3000 {
+            let value = |rng: &mut crate::rng::Rng| {
+                if rng.chance(0.1) { specials[rng.below(specials.len())] } else { rng.range(-3.0, 3.0) as f32 }
+            };
+            let cells: Vec<[f32; 4]> = (0..case % 21).map(|_| std::array::from_fn(|_| value(&mut rng))).collect();
+            let w: [f32; 4] = std::array::from_fn(|_| if rng.chance(0.2) { 0.0 } else { rng.range(-2.0, 2.0) as f32 });
+            let plain =
+                cells.iter().map(|c| (0..4).map(|l| w[l] * c[l]).sum::<f32>()).fold(f32::NEG_INFINITY, f32::max);
+            let got = LinkEvidence::new(case % 2 == 0, cells.clone()).largest(&w);
+            // Equal, or both not a number; a zero's sign may differ (see `largest`).
+            assert!(got == plain || (got.is_nan() && plain.is_nan()), "case {case}: {got} against {plain}");
+        }
+    }
 
     #[test]
     fn dominated_link_cells_are_pruned() {
