@@ -251,16 +251,15 @@ pub fn agreement_bounds_within(
     bounds: &mut [f32],
 ) {
     let w = grid.width;
-    let d0 = params.d0_m as f32 as f64;
-    let cell = grid.cell_m;
     let (x1, y1) = (x1.min(w), y1.min(grid.height));
     if x0 + 1 >= x1 {
         return;
     }
-    let sane = d0 > 0.0 && d0.is_finite() && cell > 0.0;
-    let (inv_cell, inv_two_d0_sq) = (1.0 / cell, 1.0 / (2.0 * d0 * d0));
+    let (d0, cell) = (params.d0_m as f32, grid.cell_m as f32);
+    let sane = d0 > 0.0 && d0.is_finite() && cell > 0.0 && cell.is_finite();
+    let consts = SquareConstants { inv_cell: 1.0 / cell, cell, inv_two_d0_sq: 1.0 / (2.0 * d0 * d0), sane };
     for y in y0..y1.saturating_sub(1) {
-        // The square's rows y and y + 1, from its column x0 to x1 − 1.
+        // The squares' rows y and y + 1, from column x0 to x1 − 1.
         let (Some(lower), Some(upper), Some(out)) = (
             field.get(y * w + x0..y * w + x1),
             field.get((y + 1) * w + x0..(y + 1) * w + x1),
@@ -269,36 +268,54 @@ pub fn agreement_bounds_within(
             return;
         };
         for (j, b) in out.iter_mut().enumerate() {
-            let [v00, v10, v01, v11] = [lower[j], lower[j + 1], upper[j], upper[j + 1]].map(|v| v as f64);
-            let lo = v00.min(v10).min(v01).min(v11);
-            let hi = v00.max(v10).max(v01).max(v11);
-            let least = if lo > 0.0 {
-                lo
-            } else if hi < 0.0 {
-                -hi
-            } else {
-                0.0
-            };
-            let gx = (v10 - v00).abs().max((v11 - v01).abs()) * inv_cell;
-            let gy = (v01 - v00).abs().max((v11 - v10).abs()) * inv_cell;
-            let steepest = (gx * gx + gy * gy).sqrt();
-            // d shrunk for the f32 rounding of M − α and ∇M (a few parts in 10⁷ of the corners'
-            // values, which are at most `least` plus twice `steepest` cells), and
-            // e^s ≥ 1 + s + s²/2 + s³/6 for s ≥ 0 instead of an exponential.
-            let d = (least / steepest * (1.0 - 1e-3) - 1e-3 * cell).max(0.0);
-            let s = d * d * inv_two_d0_sq;
-            let bound = (1.0 + 1e-4) / (1.0 + s * (1.0 + s / 2.0 * (1.0 + s / 3.0)));
-            // (`min` and `max` pass over NaN: the corners are checked on their own.)
-            let finite = lo.abs() <= 1e30 && hi.abs() <= 1e30 && !(v00 + v10 + v01 + v11).is_nan();
-            *b = if !(sane && finite) {
-                f32::NAN
-            } else if steepest == 0.0 {
-                // Equal corners: ∇M is exactly 0 across the square, and so is the agreement.
-                0.0
-            } else {
-                bound as f32
-            };
+            *b = square_bound([lower[j], lower[j + 1], upper[j], upper[j + 1]], &consts);
         }
+    }
+}
+
+/// What [`square_bound`] takes from the grid and the parameters.
+struct SquareConstants {
+    inv_cell: f32,
+    cell: f32,
+    inv_two_d0_sq: f32,
+    /// A positive, finite d₀ and cell side.
+    sane: bool,
+}
+
+/// [`agreement_bounds_within`] of one square, its corners v00, v10, v01, v11, in f32: every
+/// rounding is a few parts in 10⁷, well within the margins. Smaller and larger are taken by
+/// comparison rather than `min` and `max`, whose handling of NaN costs instructions in
+/// WebAssembly; a NaN corner fails the magnitude test, which decides alone.
+#[inline(always)]
+fn square_bound([v00, v10, v01, v11]: [f32; 4], c: &SquareConstants) -> f32 {
+    let smaller = |a: f32, b: f32| if a < b { a } else { b };
+    let larger = |a: f32, b: f32| if a > b { a } else { b };
+    let (lo, hi) = (smaller(smaller(v00, v10), smaller(v01, v11)), larger(larger(v00, v10), larger(v01, v11)));
+    let least = if lo > 0.0 {
+        lo
+    } else if hi < 0.0 {
+        -hi
+    } else {
+        0.0
+    };
+    let gx = larger((v10 - v00).abs(), (v11 - v01).abs()) * c.inv_cell;
+    let gy = larger((v01 - v00).abs(), (v11 - v10).abs()) * c.inv_cell;
+    let steepest = (gx * gx + gy * gy).sqrt();
+    // d shrunk for the f32 rounding of M − α and ∇M (a few parts in 10⁷ of the corners' values,
+    // which are at most `least` plus twice `steepest` cells), and e^s ≥ 1 + s + s²/2 + s³/6 for
+    // s ≥ 0 instead of an exponential. (A gradient too steep for f32's squares makes d 0: a
+    // bound of 1, loose but true.)
+    let d = larger(least / steepest * (1.0 - 1e-3) - 1e-3 * c.cell, 0.0);
+    let s = d * d * c.inv_two_d0_sq;
+    let bound = (1.0 + 1e-4) / (1.0 + s * (1.0 + s / 2.0 * (1.0 + s / 3.0)));
+    let finite = lo.abs() <= 1e30 && hi.abs() <= 1e30 && !(v00 + v10 + v01 + v11).is_nan();
+    if !(c.sane && finite) {
+        f32::NAN
+    } else if steepest == 0.0 {
+        // Equal corners: ∇M is exactly 0 across the square, and so is the agreement.
+        0.0
+    } else {
+        bound
     }
 }
 
