@@ -799,7 +799,7 @@ mod tests {
         let mut rng = Rng::new(5);
         let mut worst: f64 = 0.0;
         for case in 0..60 {
-            let cell_m = [1.0, 0.5][case % 2];
+            let cell_m = [1.0, 0.5][(case / 4) % 2];
             let grid = GridSpec { min_x: -3.0, min_y: 2.0, cell_m, width: 24, height: 17 };
             let field: Vec<f32> = (0..grid.len())
                 .map(|i| {
