@@ -879,26 +879,22 @@ impl FieldLattice {
     #[inline(always)]
     pub fn axis(&self, axis: usize, coords: &[f64; CHUNK]) -> AxisLanes {
         let min = if axis == 0 { self.grid.min_x } else { self.grid.min_y };
-        // One step per loop, the lookups apart, and the cell's reciprocal or its side chosen once
-        // for all lanes: so the compiler keeps the arithmetic in vector registers (with the
-        // choice inside the first loop and the floors, fractions and corners in one loop, the
-        // placement search's parts took 198 M instructions of the standard drill instead of
-        // 121 M).
-        let cell_m = self.grid.cell_m;
-        let u = match self.inv {
-            Some(inv) => coords.map(|c| corner_coord(min, cell_m, Some(inv), c)),
-            None => coords.map(|c| corner_coord(min, cell_m, None, c)),
-        };
-        let last = self.last[axis];
-        let stride = self.stride[axis];
-        // `&`, not `&&`: side by side rather than a branch after each.
-        let inside: [bool; CHUNK] = std::array::from_fn(|i| (u[i] >= 0.0) & (u[i] < last));
-        let floors: [(u64, f64); CHUNK] = std::array::from_fn(|i| floor_of_nonnegative(u[i]));
-        let t: [f32; CHUNK] = std::array::from_fn(|i| (u[i] - floors[i].1) as f32);
-        // Inside, the corner is at most the second-to-last cell, so both corners along this
-        // axis are in the field.
-        let at: [usize; CHUNK] = std::array::from_fn(|i| if inside[i] { floors[i].0 as usize * stride } else { 0 });
-        AxisLanes { coord: *coords, at, t, inside }
+        // One step per loop, the lookups apart: so the compiler keeps the arithmetic in vector
+        // registers.
+        let u = coords.map(|c| corner_coord(min, self.grid.cell_m, self.inv, c));
+        let mut out = AxisLanes { coord: *coords, at: [0; CHUNK], t: [0.0; CHUNK], inside: [false; CHUNK] };
+        for (inside, &u) in out.inside.iter_mut().zip(&u) {
+            // `&`, not `&&`: side by side rather than a branch after each.
+            *inside = (u >= 0.0) & (u < self.last[axis]);
+        }
+        for (i, &u) in u.iter().enumerate() {
+            let (c0, f0) = floor_of_nonnegative(u);
+            out.t[i] = (u - f0) as f32;
+            // Inside, the corner is at most the second-to-last cell, so both corners along this
+            // axis are in the field.
+            out.at[i] = if out.inside[i] { c0 as usize * self.stride[axis] } else { 0 };
+        }
+        out
     }
 
     /// The sum, in f64, of `bounds` (a value per cell, indexed as the field is) at the lower
