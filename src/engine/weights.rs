@@ -201,11 +201,6 @@ impl LinkEvidence {
         LinkEvidence { heard, cells, lanes }
     }
 
-    /// The cells' normalised layers, in the link's order.
-    pub fn cells(&self) -> &[[f32; 4]] {
-        &self.cells
-    }
-
     /// The largest M̂ + α of the cells under the signed weights `w`, −∞ for none: each cell's
     /// `Σ_l w_l·c_l` summed in layer order (a NaN one passed over, as `f32::max` does).
     /// [`CHUNK`] cells side by side, each lane keeping the largest of its own: the largest of
