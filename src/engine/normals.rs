@@ -280,6 +280,91 @@ fn expf_chunk(chunk: &mut [f32; CHUNK]) {
     *chunk = y;
 }
 
+/// `libm::tanhf` of `CHUNK` elements, bit for bit, in a form the compiler can vectorise: the
+/// same operations as libm's (FreeBSD's `s_tanhf.c` and `s_expm1f.c`), with the branches of
+/// both turned into selects, and libm itself for the rare elements of 2⁻¹²⁶ ≤ |x| < 2⁻²⁴
+/// (where expm1f takes its path for tiny arguments). The weight filter evaluates it for every
+/// beam verdict and link of a window at every sigma point; out of line, with its unpredictable
+/// branches, it cost about 16 ns a call.
+#[inline]
+pub fn tanhf_chunk(chunk: &mut [f32; CHUNK]) {
+    const LN2_HI: f32 = f32::from_bits(0x3f31_7180);
+    const LN2_LO: f32 = f32::from_bits(0x3717_f7d1);
+    const INV_LN2: f32 = f32::from_bits(0x3fb8_aa3b);
+    const Q1: f32 = -3.333_321_2e-2;
+    const Q2: f32 = 1.580_717e-3;
+    let x = *chunk;
+    // One step per loop, with selects for branches: so that the lanes stay side by side in
+    // vector registers.
+    let w: [u32; CHUNK] = x.map(|x| x.to_bits() & 0x7fff_ffff);
+    let special = w.iter().fold(false, |s, w| s | (0x0080_0000..0x3380_0000).contains(w));
+    let ax: [f32; CHUNK] = w.map(f32::from_bits);
+    // tanh: |x| > ln 3 / 2 takes 1 − 2/(t + 2) and |x| > ln(5/3) / 2 takes t/(t + 2), both of
+    // t = expm1(2|x|); smaller |x| take −t/(t + 2) of t = expm1(−2|x|).
+    let y: [f32; CHUNK] = std::array::from_fn(|i| if w[i] > 0x3e82_c578 { 2. * ax[i] } else { -2. * ax[i] });
+    // expm1(y): y = k·ln 2 + r.
+    let k: [i32; CHUNK] = std::array::from_fn(|i| {
+        let hy = y[i].to_bits() & 0x7fff_ffff;
+        let negative = y[i] < 0.0;
+        let k_big = (INV_LN2 * y[i] + if negative { -0.5 } else { 0.5 }) as i32;
+        let k_one = if negative { -1 } else { 1 };
+        if hy >= 0x3f85_1592 {
+            k_big
+        } else if hy > 0x3eb1_7218 {
+            k_one
+        } else {
+            0
+        }
+    });
+    let kf: [f32; CHUNK] = k.map(|k| k as f32);
+    let hi: [f32; CHUNK] = std::array::from_fn(|i| y[i] - kf[i] * LN2_HI);
+    let lo: [f32; CHUNK] = std::array::from_fn(|i| kf[i] * LN2_LO);
+    let r: [f32; CHUNK] = std::array::from_fn(|i| hi[i] - lo[i]);
+    let c: [f32; CHUNK] = std::array::from_fn(|i| (hi[i] - r[i]) - lo[i]);
+    let hfx: [f32; CHUNK] = r.map(|r| 0.5 * r);
+    let hxs: [f32; CHUNK] = std::array::from_fn(|i| r[i] * hfx[i]);
+    let r1: [f32; CHUNK] = hxs.map(|h| 1. + h * (Q1 + h * Q2));
+    let t3: [f32; CHUNK] = std::array::from_fn(|i| 3. - r1[i] * hfx[i]);
+    let e0: [f32; CHUNK] = std::array::from_fn(|i| hxs[i] * ((r1[i] - t3[i]) / (6. - r[i] * t3[i])));
+    let e: [f32; CHUNK] = std::array::from_fn(|i| r[i] * (e0[i] - c[i]) - c[i] - hxs[i]);
+    // 2^k and 2^−k for k ≥ 2 (at most 29 for |x| ≤ 10; other lanes are not taken).
+    let kc: [i32; CHUNK] = k.map(|k| k.clamp(0, 56));
+    let twopk: [f32; CHUNK] = kc.map(|k| f32::from_bits(((0x7f + k) << 23) as u32));
+    let uf: [f32; CHUNK] = kc.map(|k| f32::from_bits(((0x7f - k) << 23) as u32));
+    let t: [f32; CHUNK] = std::array::from_fn(|i| {
+        let (r, e) = (r[i], e[i]);
+        let zero = r - (r * e0[i] - hxs[i]);
+        let minus_one = 0.5 * (r - e) - 0.5;
+        let one = if r < -0.25 { -2. * (e - (r + 0.5)) } else { 1. + 2. * (r - e) };
+        let small = (r - e + (1. - uf[i])) * twopk[i];
+        let big = (r - (e + uf[i]) + 1.) * twopk[i];
+        let more = if k[i] < 23 { small } else { big };
+        let plus = if k[i] == 1 { one } else { more };
+        let nonzero = if k[i] == -1 { minus_one } else { plus };
+        if k[i] == 0 { zero } else { nonzero }
+    });
+    let q: [f32; CHUNK] = t.map(|t| t + 2.);
+    let two_over: [f32; CHUNK] = std::array::from_fn(|i| 2. / q[i]);
+    let t_over: [f32; CHUNK] = std::array::from_fn(|i| t[i] / q[i]);
+    let beyond: [f32; CHUNK] = ax.map(|a| 1. + 0. / a);
+    let mut out: [f32; CHUNK] = std::array::from_fn(|i| {
+        // Beyond 10 (and for NaN) 1 + 0/|x|, below 2⁻¹²⁶ x itself, as libm gives them.
+        let middle = if w[i] > 0x3e82_c578 { t_over[i] } else { -t_over[i] };
+        let inner = if w[i] > 0x3f0c_9f54 { 1. - two_over[i] } else { middle };
+        let tiny = if w[i] < 0x0080_0000 { ax[i] } else { inner };
+        let tt = if w[i] > 0x4120_0000 { beyond[i] } else { tiny };
+        if x[i].to_bits() >> 31 != 0 { -tt } else { tt }
+    });
+    if special {
+        for i in 0..CHUNK {
+            if (0x0080_0000..0x3380_0000).contains(&w[i]) {
+                out[i] = libm::tanhf(x[i]);
+            }
+        }
+    }
+    *chunk = out;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -414,6 +499,40 @@ mod tests {
         assert!(checked > 6_000_000);
         for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 88.8, -200.0, 0.0, -0.0] {
             assert_eq!(expf(x).to_bits(), libm::expf(x).to_bits());
+        }
+    }
+
+    #[test]
+    fn batched_tanhf_is_libm_bit_for_bit() {
+        // Every 97th f32 bit pattern of both signs up to |x| = 16 (past libm's |x| > 10 branch),
+        // the boundaries of its branches and of expm1f's argument reduction, and the values
+        // beyond.
+        let mut values: Vec<f32> = (0u32..0x4180_0000).step_by(97).map(f32::from_bits).collect();
+        values.extend((0x4180_0000u32..0x7f80_0000).step_by(100_003).map(f32::from_bits));
+        let halved = |b: u32| (f32::from_bits(b) / 2.0).to_bits();
+        // tanhf's own branches (and the fast range's ends), and expm1f's of 2|x|.
+        for b in [
+            0x0080_0000u32,
+            0x3380_0000,
+            0x3e82_c578,
+            0x3f0c_9f54,
+            0x4120_0000,
+            halved(0x3eb1_7218),
+            halved(0x3f85_1592),
+        ] {
+            values.extend((b - 3..=b + 3).map(f32::from_bits));
+        }
+        values.extend([f32::NAN, f32::INFINITY, 0.0, f32::MIN_POSITIVE, 1e-40, f32::MAX, f32::from_bits(0x7fc0_1234)]);
+        let values: Vec<f32> = values.iter().flat_map(|&x| [x, -x]).collect();
+        assert!(values.len() > 4_000_000);
+        for chunk in values.chunks(CHUNK) {
+            let mut lanes = [0.5f32; CHUNK];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let mut out = lanes;
+            tanhf_chunk(&mut out);
+            for (x, t) in lanes.iter().zip(&out) {
+                assert_eq!(t.to_bits(), libm::tanhf(*x).to_bits(), "x = {x:e}");
+            }
         }
     }
 

@@ -167,7 +167,8 @@ struct Posed<'a> {
 
 impl<'a> TurnCache<'a> {
     fn new(hits: &'a [HitNormal], bounded: bool) -> TurnCache<'a> {
-        TurnCache { hits, turned: Vec::new(), bounded }
+        // (Room for the default search's turns: five coarse ones, then three fine ones.)
+        TurnCache { hits, turned: Vec::with_capacity(8), bounded }
     }
 
     /// The hits turned by `turn` about a scanner at `origin` (the pose's, shift included).
@@ -459,9 +460,11 @@ fn search(
     let same = |a: ([f64; 2], f64), b: ([f64; 2], f64)| {
         a.0[0].to_bits() == b.0[0].to_bits() && a.0[1].to_bits() == b.0[1].to_bits() && a.1.to_bits() == b.1.to_bits()
     };
-    for &dx in &steps(max_shift, coarse_step) {
-        for &dy in &steps(max_shift, coarse_step) {
-            for &dt in &steps(params.max_turn_rad, params.coarse_turn_rad) {
+    let (shifts, turns) = (steps(max_shift, coarse_step), steps(params.max_turn_rad, params.coarse_turn_rad));
+    coarse.reserve_exact(shifts.len() * shifts.len() * turns.len());
+    for &dx in &shifts {
+        for &dy in &shifts {
+            for &dt in &turns {
                 let s = if same(([dx, dy], dt), (unmoved.0, unmoved.1)) {
                     Ok(unmoved.2)
                 } else {
@@ -502,7 +505,7 @@ fn search(
     // order), re-scored with every normal. Poses whose coarse pass was given up on are scored
     // now if their bound could reach the strongest so far, and given up on again once they
     // cannot: a pose given up on is below the floor, so it could not be the strongest.
-    let far = |s: &[f64; 2]| libm::hypot(s[0] - shift[0], s[1] - shift[1]) > params.ambiguity_m;
+    let far = |s: &[f64; 2]| farther(*s, shift, params.ambiguity_m);
     let mut strongest: Option<(usize, f64)> = None;
     let stronger = |i: usize, v: f64, than: Option<(usize, f64)>| {
         than.is_none_or(|(j, u)| v.total_cmp(&u).then(i.cmp(&j)) == std::cmp::Ordering::Greater)
@@ -535,6 +538,23 @@ fn search(
     let margin = log_post - rival;
     let placed = (agreement >= params.threshold && margin >= params.min_margin).then_some((shift, turn, agreement));
     (placed, [log_post, rival], scored)
+}
+
+/// Whether `s` lies farther than `a` from `from`: `libm::hypot(…) > a`, bit for bit, with the
+/// square of the distance deciding where it is clearly off `a`'s (the squares and their sum
+/// round by a few parts in 10¹⁶, hypot by less than one ulp).
+fn farther([sx, sy]: [f64; 2], [fx, fy]: [f64; 2], a: f64) -> bool {
+    let (dx, dy) = (sx - fx, sy - fy);
+    let (d2, a2) = (dx * dx + dy * dy, a * a);
+    if a > 0.0 && a2.is_normal() && d2.is_finite() {
+        if d2 > a2 * (1.0 + 1e-9) {
+            return true;
+        }
+        if d2 < a2 * (1.0 - 1e-9) {
+            return false;
+        }
+    }
+    libm::hypot(dx, dy) > a
 }
 
 /// Votes of one placed scan. A beam that ends on a surface it meets squarely (its neighbours hit
@@ -878,6 +898,31 @@ mod tests {
                 search(&grid, (&part, &bounds_of(&grid, &part, &params)), &normals, logged, sigma, &params, true);
             assert_eq!(within.0, full.0, "case {case}");
             assert_eq!(within.1.map(f64::to_bits), full.1.map(f64::to_bits), "case {case}");
+        }
+    }
+
+    #[test]
+    fn farther_is_hypot_bit_for_bit() {
+        let mut rng = Rng::new(4);
+        let a_values = [1.5, 1.0, 0.3, 2.0f64.sqrt(), 0.0, -1.0, f64::NAN, f64::INFINITY, 1e-300, 1e300];
+        for _ in 0..200_000 {
+            let a = a_values[rng.below(a_values.len())];
+            // Distances at, near and far from a, on a lattice of quarter metres and off it.
+            let (s, f) = match rng.below(3) {
+                0 => {
+                    ([rng.below(13) as f64 - 6.0, rng.below(13) as f64 - 6.0], [0.25 * (rng.below(9) as f64 - 4.0); 2])
+                }
+                1 => {
+                    let t = rng.range(0.0, std::f64::consts::TAU);
+                    let d = a * (1.0 + rng.range(-1e-15, 1e-15));
+                    ([d * t.cos(), d * t.sin()], [0.0, 0.0])
+                }
+                _ => {
+                    let y = if rng.chance(0.1) { f64::NAN } else { rng.range(-1.0, 1.0) };
+                    ([rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)], [rng.range(-1.0, 1.0), y])
+                }
+            };
+            assert_eq!(farther(s, f, a), libm::hypot(s[0] - f[0], s[1] - f[1]) > a, "{s:?} {f:?} {a}");
         }
     }
 

@@ -58,7 +58,7 @@
 //!   option; with it, whichever source is less surprised dominates every window.
 //! - A window with neither hits nor links leaves the posterior as it was.
 
-use super::normals::{CHUNK, Lanes, agreement_lanes};
+use super::normals::{CHUNK, Lanes, agreement_lanes, tanhf_chunk};
 use crate::rng::Rng;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -718,10 +718,18 @@ fn log_likelihood(params: &FilterParams, nw: usize, x: &WeightVector, ev: &Evide
         // The beams' own verdicts: a consistent map is movable where a beam passed and
         // obstacle just behind where it ended.
         let tau = params.tau_comm as f32;
-        for (c, obstacle) in &ev.beam_cells {
-            let m: f32 = (0..4).map(|l| w[l] * c[l]).sum::<f32>() - alpha;
-            let t = libm::tanhf(m / tau) as f64;
-            acc += params.beam_weight * if *obstacle { t - 1.0 } else { -t - 1.0 };
+        for chunk in ev.beam_cells.chunks(CHUNK) {
+            // (Unused lanes hold a value off tanhf's special paths.)
+            let mut t = [0.5f32; CHUNK];
+            for (t, (c, _)) in t.iter_mut().zip(chunk) {
+                let m: f32 = (0..4).map(|l| w[l] * c[l]).sum::<f32>() - alpha;
+                *t = m / tau;
+            }
+            tanhf_chunk(&mut t);
+            for (&t, (_, obstacle)) in t.iter().zip(chunk) {
+                let t = t as f64;
+                acc += params.beam_weight * if *obstacle { t - 1.0 } else { -t - 1.0 };
+            }
         }
         let n = (ev.hits.len() + ev.beam_cells.len()).max(1) as f64;
         let scale = if params.items > 0.0 { params.items / n } else { 1.0 };
@@ -731,14 +739,30 @@ fn log_likelihood(params: &FilterParams, nw: usize, x: &WeightVector, ev: &Evide
         let tau = params.tau_comm as f32;
         let mut l_np = 0.0f64;
         let mut n = 0usize;
+        // The links' tanh arguments a chunk at a time, their terms added in link order.
+        let (mut lanes, mut heard) = ([0.5f32; CHUNK], [false; CHUNK]);
+        let mut add = |lanes: &mut [f32; CHUNK], heard: &[bool; CHUNK], k: usize| {
+            tanhf_chunk(lanes);
+            for (&t, &heard) in lanes[..k].iter().zip(heard) {
+                let t = t as f64;
+                l_np += if heard { -t } else { t };
+            }
+            *lanes = [0.5; CHUNK];
+        };
         for link in &ev.links {
             let max = link.largest(&w);
             if !max.is_finite() {
                 continue;
             }
-            let t = libm::tanhf((max - alpha) / tau) as f64;
-            l_np += if link.heard { -t } else { t };
+            let k = n % CHUNK;
+            (lanes[k], heard[k]) = ((max - alpha) / tau, link.heard);
             n += 1;
+            if k + 1 == CHUNK {
+                add(&mut lanes, &heard, CHUNK);
+            }
+        }
+        if !n.is_multiple_of(CHUNK) {
+            add(&mut lanes, &heard, n % CHUNK);
         }
         if n > 0 {
             let scale = if params.items > 0.0 { params.items / n as f64 } else { 1.0 };
