@@ -683,16 +683,18 @@ impl Engine {
         // Pruning a link's dominated cells changes no likelihood and pays only when many
         // candidates score it.
         let prune = self.config.filter.kind == weights::FilterKind::Particles;
+        let mut cells: Vec<[f32; 4]> = Vec::new();
         for (link, from) in links {
-            let cells: Vec<[f32; 4]> = raster::segment_cells(&grid, from, link.to)
-                .into_iter()
-                .map(|c| std::array::from_fn(|l| prior.h[l][c] / scales[l] as f32))
-                .collect();
+            cells.clear();
+            cells.extend(
+                raster::segment_walk(&grid, from, link.to)
+                    .map(|c| std::array::from_fn(|l| prior.h[l][c] / scales[l] as f32)),
+            );
             if !cells.is_empty() {
                 out.links.push(if prune {
-                    LinkEvidence::pruned(link.heard, cells)
+                    LinkEvidence::pruned(link.heard, &cells)
                 } else {
-                    LinkEvidence::new(link.heard, cells)
+                    LinkEvidence::new(link.heard, &cells)
                 });
             }
         }

@@ -293,70 +293,78 @@ pub fn tanhf_chunk(chunk: &mut [f32; CHUNK]) {
     const INV_LN2: f32 = f32::from_bits(0x3fb8_aa3b);
     const Q1: f32 = -3.333_321_2e-2;
     const Q2: f32 = 1.580_717e-3;
+    const N: usize = CHUNK;
     let x = *chunk;
-    // One step per loop, with selects for branches: so that the lanes stay side by side in
-    // vector registers.
-    let w: [u32; CHUNK] = x.map(|x| x.to_bits() & 0x7fff_ffff);
-    let special = w.iter().fold(false, |s, w| s | (0x0080_0000..0x3380_0000).contains(w));
-    let ax: [f32; CHUNK] = w.map(f32::from_bits);
+    // One step per loop, with selects for branches, and no closures to inline first: so that
+    // the lanes stay side by side in vector registers.
+    let (mut w, mut ax, mut y) = ([0u32; N], [0f32; N], [0f32; N]);
+    let mut special = false;
+    for i in 0..N {
+        w[i] = x[i].to_bits() & 0x7fff_ffff;
+        special |= (0x0080_0000..0x3380_0000).contains(&w[i]);
+        ax[i] = f32::from_bits(w[i]);
+    }
     // tanh: |x| > ln 3 / 2 takes 1 − 2/(t + 2) and |x| > ln(5/3) / 2 takes t/(t + 2), both of
     // t = expm1(2|x|); smaller |x| take −t/(t + 2) of t = expm1(−2|x|).
-    let y: [f32; CHUNK] = std::array::from_fn(|i| if w[i] > 0x3e82_c578 { 2. * ax[i] } else { -2. * ax[i] });
+    for i in 0..N {
+        y[i] = if w[i] > 0x3e82_c578 { 2. * ax[i] } else { -2. * ax[i] };
+    }
     // expm1(y): y = k·ln 2 + r.
-    let k: [i32; CHUNK] = std::array::from_fn(|i| {
+    let mut k = [0i32; N];
+    for i in 0..N {
         let hy = y[i].to_bits() & 0x7fff_ffff;
         let negative = y[i] < 0.0;
         let k_big = (INV_LN2 * y[i] + if negative { -0.5 } else { 0.5 }) as i32;
         let k_one = if negative { -1 } else { 1 };
-        if hy >= 0x3f85_1592 {
-            k_big
-        } else if hy > 0x3eb1_7218 {
-            k_one
-        } else {
-            0
-        }
-    });
-    let kf: [f32; CHUNK] = k.map(|k| k as f32);
-    let hi: [f32; CHUNK] = std::array::from_fn(|i| y[i] - kf[i] * LN2_HI);
-    let lo: [f32; CHUNK] = std::array::from_fn(|i| kf[i] * LN2_LO);
-    let r: [f32; CHUNK] = std::array::from_fn(|i| hi[i] - lo[i]);
-    let c: [f32; CHUNK] = std::array::from_fn(|i| (hi[i] - r[i]) - lo[i]);
-    let hfx: [f32; CHUNK] = r.map(|r| 0.5 * r);
-    let hxs: [f32; CHUNK] = std::array::from_fn(|i| r[i] * hfx[i]);
-    let r1: [f32; CHUNK] = hxs.map(|h| 1. + h * (Q1 + h * Q2));
-    let t3: [f32; CHUNK] = std::array::from_fn(|i| 3. - r1[i] * hfx[i]);
-    let e0: [f32; CHUNK] = std::array::from_fn(|i| hxs[i] * ((r1[i] - t3[i]) / (6. - r[i] * t3[i])));
-    let e: [f32; CHUNK] = std::array::from_fn(|i| r[i] * (e0[i] - c[i]) - c[i] - hxs[i]);
-    // 2^k and 2^−k for k ≥ 2 (at most 29 for |x| ≤ 10; other lanes are not taken).
-    let kc: [i32; CHUNK] = k.map(|k| k.clamp(0, 56));
-    let twopk: [f32; CHUNK] = kc.map(|k| f32::from_bits(((0x7f + k) << 23) as u32));
-    let uf: [f32; CHUNK] = kc.map(|k| f32::from_bits(((0x7f - k) << 23) as u32));
-    let t: [f32; CHUNK] = std::array::from_fn(|i| {
+        let k_small = if hy > 0x3eb1_7218 { k_one } else { 0 };
+        k[i] = if hy >= 0x3f85_1592 { k_big } else { k_small };
+    }
+    let (mut r, mut c, mut hfx, mut hxs) = ([0f32; N], [0f32; N], [0f32; N], [0f32; N]);
+    for i in 0..N {
+        let kf = k[i] as f32;
+        let (hi, lo) = (y[i] - kf * LN2_HI, kf * LN2_LO);
+        r[i] = hi - lo;
+        c[i] = (hi - r[i]) - lo;
+        hfx[i] = 0.5 * r[i];
+        hxs[i] = r[i] * hfx[i];
+    }
+    let (mut e0, mut e) = ([0f32; N], [0f32; N]);
+    for i in 0..N {
+        let r1 = 1. + hxs[i] * (Q1 + hxs[i] * Q2);
+        let t = 3. - r1 * hfx[i];
+        e0[i] = hxs[i] * ((r1 - t) / (6. - r[i] * t));
+        e[i] = r[i] * (e0[i] - c[i]) - c[i] - hxs[i];
+    }
+    let mut t = [0f32; N];
+    for i in 0..N {
+        // 2^k and 2^−k for k ≥ 2 (at most 29 for |x| ≤ 10; other lanes are not taken).
+        let kc = k[i].clamp(0, 56);
+        let twopk = f32::from_bits(((0x7f + kc) << 23) as u32);
+        let uf = f32::from_bits(((0x7f - kc) << 23) as u32);
         let (r, e) = (r[i], e[i]);
         let zero = r - (r * e0[i] - hxs[i]);
         let minus_one = 0.5 * (r - e) - 0.5;
         let one = if r < -0.25 { -2. * (e - (r + 0.5)) } else { 1. + 2. * (r - e) };
-        let small = (r - e + (1. - uf[i])) * twopk[i];
-        let big = (r - (e + uf[i]) + 1.) * twopk[i];
+        let small = (r - e + (1. - uf)) * twopk;
+        let big = (r - (e + uf) + 1.) * twopk;
         let more = if k[i] < 23 { small } else { big };
         let plus = if k[i] == 1 { one } else { more };
         let nonzero = if k[i] == -1 { minus_one } else { plus };
-        if k[i] == 0 { zero } else { nonzero }
-    });
-    let q: [f32; CHUNK] = t.map(|t| t + 2.);
-    let two_over: [f32; CHUNK] = std::array::from_fn(|i| 2. / q[i]);
-    let t_over: [f32; CHUNK] = std::array::from_fn(|i| t[i] / q[i]);
-    let beyond: [f32; CHUNK] = ax.map(|a| 1. + 0. / a);
-    let mut out: [f32; CHUNK] = std::array::from_fn(|i| {
+        t[i] = if k[i] == 0 { zero } else { nonzero };
+    }
+    let mut out = [0f32; N];
+    for i in 0..N {
+        let q = t[i] + 2.;
+        let (two_over, t_over, beyond) = (2. / q, t[i] / q, 1. + 0. / ax[i]);
         // Beyond 10 (and for NaN) 1 + 0/|x|, below 2⁻¹²⁶ x itself, as libm gives them.
-        let middle = if w[i] > 0x3e82_c578 { t_over[i] } else { -t_over[i] };
-        let inner = if w[i] > 0x3f0c_9f54 { 1. - two_over[i] } else { middle };
+        let middle = if w[i] > 0x3e82_c578 { t_over } else { -t_over };
+        let inner = if w[i] > 0x3f0c_9f54 { 1. - two_over } else { middle };
         let tiny = if w[i] < 0x0080_0000 { ax[i] } else { inner };
-        let tt = if w[i] > 0x4120_0000 { beyond[i] } else { tiny };
-        if x[i].to_bits() >> 31 != 0 { -tt } else { tt }
-    });
+        let tt = if w[i] > 0x4120_0000 { beyond } else { tiny };
+        out[i] = if x[i].to_bits() >> 31 != 0 { -tt } else { tt };
+    }
     if special {
-        for i in 0..CHUNK {
+        for i in 0..N {
             if (0x0080_0000..0x3380_0000).contains(&w[i]) {
                 out[i] = libm::tanhf(x[i]);
             }

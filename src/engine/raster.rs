@@ -267,8 +267,13 @@ pub fn segment_cells(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> Vec<usize> {
     let sides = |k: usize| (ub[k].floor() - ua[k].floor()).abs();
     let cells = (sides(0) + sides(1) + 1.0).min((grid.width + grid.height + 2) as f64);
     let mut out = Vec::with_capacity(cells as usize);
-    out.extend(CellWalk::new(grid, ua, ub).map(|(cell, _, _)| cell));
+    out.extend(segment_walk(grid, a, b));
     out
+}
+
+/// [`segment_cells`] one by one.
+pub fn segment_walk(grid: &GridSpec, a: [f64; 2], b: [f64; 2]) -> impl Iterator<Item = usize> + use<> {
+    CellWalk::new(grid, cell_coords(grid, a), cell_coords(grid, b)).map(|(cell, _, _)| cell)
 }
 
 #[cfg(test)]

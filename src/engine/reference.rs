@@ -439,7 +439,7 @@ impl ReferenceEngine {
                     .map(|cell| std::array::from_fn(|l| (self.layers.h[l][cell] / scales[l]) as f32))
                     .collect();
                 if !cells.is_empty() {
-                    ev.links.push(LinkEvidence::pruned(link.heard, cells));
+                    ev.links.push(LinkEvidence::pruned(link.heard, &cells));
                 }
             }
         }

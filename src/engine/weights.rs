@@ -179,7 +179,8 @@ pub struct HitEvidence {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinkEvidence {
     pub heard: bool,
-    cells: Vec<[f32; 4]>,
+    /// How many cells.
+    len: usize,
     /// The cells [`CHUNK`] at a time, by layer: `lanes[k][l][i]` is layer l of cell
     /// k·CHUNK + i, the last chunk filled up with the first cell (which leaves the largest
     /// of the cells' M̂ as it is).
@@ -188,7 +189,7 @@ pub struct LinkEvidence {
 
 impl LinkEvidence {
     /// Every cell the link crosses.
-    pub fn new(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
+    pub fn new(heard: bool, cells: &[[f32; 4]]) -> LinkEvidence {
         let mut lanes = vec![[[0.0; CHUNK]; 4]; cells.len().div_ceil(CHUNK)];
         for (k, chunk) in lanes.iter_mut().enumerate() {
             for i in 0..CHUNK {
@@ -198,7 +199,13 @@ impl LinkEvidence {
                 }
             }
         }
-        LinkEvidence { heard, cells, lanes }
+        LinkEvidence { heard, len: cells.len(), lanes }
+    }
+
+    /// The cells, in the order given.
+    #[cfg(test)]
+    fn cells(&self) -> Vec<[f32; 4]> {
+        (0..self.len).map(|j| std::array::from_fn(|l| self.lanes[j / CHUNK][l][j % CHUNK])).collect()
     }
 
     /// The largest M̂ + α of the cells under the signed weights `w`, −∞ for none: each cell's
@@ -230,9 +237,9 @@ impl LinkEvidence {
     /// in its last bit), and the link's likelihood is the same for every candidate W. Finding
     /// them costs a sort of the cells, which pays when many candidates score the link (the
     /// particles, the reference's brute force) and not for a handful of sigma points.
-    pub fn pruned(heard: bool, cells: Vec<[f32; 4]>) -> LinkEvidence {
-        let keep = undominated(&cells);
-        LinkEvidence::new(heard, keep.into_iter().map(|i| cells[i]).collect())
+    pub fn pruned(heard: bool, cells: &[[f32; 4]]) -> LinkEvidence {
+        let keep: Vec<[f32; 4]> = undominated(cells).into_iter().map(|i| cells[i]).collect();
+        LinkEvidence::new(heard, &keep)
     }
 }
 
@@ -824,7 +831,7 @@ mod tests {
             let w: [f32; 4] = std::array::from_fn(|_| if rng.chance(0.2) { 0.0 } else { rng.range(-2.0, 2.0) as f32 });
             let plain =
                 cells.iter().map(|c| (0..4).map(|l| w[l] * c[l]).sum::<f32>()).fold(f32::NEG_INFINITY, f32::max);
-            let got = LinkEvidence::new(case % 2 == 0, cells.clone()).largest(&w);
+            let got = LinkEvidence::new(case % 2 == 0, &cells).largest(&w);
             // Equal, or both not a number; a zero's sign may differ (see `largest`).
             assert!(got == plain || (got.is_nan() && plain.is_nan()), "case {case}: {got} against {plain}");
         }
@@ -833,10 +840,10 @@ mod tests {
     #[test]
     fn dominated_link_cells_are_pruned() {
         // Signed terms: po +, pm −, co +, cm −. The second cell is worse in every term.
-        let e = LinkEvidence::pruned(false, vec![[1.0, 0.0, 1.0, 0.0], [0.5, 0.5, 0.5, 0.5], [0.0, 0.0, 2.0, 0.0]]);
-        assert_eq!(e.cells, vec![[1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 2.0, 0.0]]);
-        let dup = LinkEvidence::pruned(true, vec![[1.0; 4], [1.0; 4]]);
-        assert_eq!(dup.cells.len(), 1);
+        let e = LinkEvidence::pruned(false, &[[1.0, 0.0, 1.0, 0.0], [0.5, 0.5, 0.5, 0.5], [0.0, 0.0, 2.0, 0.0]]);
+        assert_eq!(e.cells(), vec![[1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 2.0, 0.0]]);
+        let dup = LinkEvidence::pruned(true, &[[1.0; 4], [1.0; 4]]);
+        assert_eq!(dup.cells(), vec![[1.0; 4]]);
     }
 
     #[test]
@@ -854,15 +861,15 @@ mod tests {
                 })
                 .collect();
             let whole = Evidence {
-                links: links.iter().map(|(h, c)| LinkEvidence::new(*h, c.clone())).collect(),
+                links: links.iter().map(|(h, c)| LinkEvidence::new(*h, c)).collect(),
                 ..Evidence::default()
             };
             let pruned = Evidence {
-                links: links.iter().map(|(h, c)| LinkEvidence::pruned(*h, c.clone())).collect(),
+                links: links.iter().map(|(h, c)| LinkEvidence::pruned(*h, c)).collect(),
                 ..Evidence::default()
             };
-            kept += pruned.links.iter().map(|l| l.cells.len()).sum::<usize>();
-            all += whole.links.iter().map(|l| l.cells.len()).sum::<usize>();
+            kept += pruned.links.iter().map(|l| l.len).sum::<usize>();
+            all += whole.links.iter().map(|l| l.len).sum::<usize>();
             for _ in 0..10 {
                 let raw: [f64; 4] = std::array::from_fn(|_| rng.uniform());
                 let total: f64 = raw.iter().sum();
