@@ -537,8 +537,9 @@ impl LayerCache {
                 continue;
             }
             if deltas.len() > 1 {
-                // The deltas' spans by row, those that overlap or touch merged.
-                out.sort_unstable();
+                // The deltas' spans by row and first column, those that overlap or touch merged
+                // (a row's union of spans, whatever their order was).
+                sort_spans(out, h);
                 out.dedup_by(|next, last| absorb_span(last, *next));
             }
             let rows = &mut self.rows[c];
@@ -604,6 +605,31 @@ impl LayerCache {
             }
         }
     }
+}
+
+/// Sorts (row, lo, hi) spans, rows below `h`, by row and lo: a counting sort by row, then each
+/// row's few spans by lo. Nearly linear in the spans and the rows, where one sort of them all
+/// took a ninth of the prior map's instructions.
+fn sort_spans(spans: &mut Vec<(usize, usize, usize)>, h: usize) {
+    let row = |s: &(usize, usize, usize)| s.0.min(h.saturating_sub(1));
+    let mut start = vec![0usize; h + 1];
+    for s in spans.iter() {
+        start[row(s) + 1] += 1;
+    }
+    for y in 0..h {
+        start[y + 1] += start[y];
+    }
+    let mut sorted = spans.clone();
+    let mut next = start.clone();
+    for s in spans.iter() {
+        let slot = &mut next[row(s)];
+        sorted[*slot] = *s;
+        *slot += 1;
+    }
+    for y in 0..h {
+        sorted[start[y]..start[y + 1]].sort_unstable();
+    }
+    *spans = sorted;
 }
 
 /// A set of a row's columns, a bit each, taken out as runs of neighbouring columns: the union
@@ -1057,6 +1083,20 @@ mod tests {
         assert_eq!((imp.support_outdoor, imp.support_indoor), (2, 1));
         for i in 0..N_CHANNELS {
             assert_eq!(Channel::from_index(i).index(), i);
+        }
+    }
+
+    #[test]
+    fn spans_sort_by_row_then_column_as_a_full_sort_does() {
+        let mut rng = crate::rng::Rng::new(12);
+        for case in 0..500 {
+            let h = 1 + case % 40;
+            let mut spans: Vec<(usize, usize, usize)> =
+                (0..rng.below(300)).map(|_| (rng.below(h), rng.below(50), rng.below(50))).collect();
+            let mut want = spans.clone();
+            want.sort_unstable();
+            sort_spans(&mut spans, h);
+            assert_eq!(spans, want, "case {case}");
         }
     }
 
