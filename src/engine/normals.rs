@@ -280,12 +280,12 @@ fn expf_chunk(chunk: &mut [f32; CHUNK]) {
     *chunk = y;
 }
 
-/// `libm::tanhf` of `CHUNK` elements, bit for bit, in a form the compiler can vectorise: the
-/// same operations as libm's (FreeBSD's `s_tanhf.c` and `s_expm1f.c`), with the branches of
+/// `libm::tanhf` of `CHUNK` elements, bit for bit. Natively in a form the compiler vectorises:
+/// the same operations as libm's (FreeBSD's `s_tanhf.c` and `s_expm1f.c`), with the branches of
 /// both turned into selects, and libm itself for the rare elements of 2⁻¹²⁶ ≤ |x| < 2⁻²⁴
 /// (where expm1f takes its path for tiny arguments). The weight filter evaluates it for every
-/// beam verdict and link of a window at every sigma point; out of line, with its unpredictable
-/// branches, it cost about 16 ns a call.
+/// beam verdict and link of a window at every sigma point, where libm's out-of-line calls and
+/// unpredictable branches took 4.5 % of the standard drill's time.
 #[inline]
 pub fn tanhf_chunk(chunk: &mut [f32; CHUNK]) {
     const LN2_HI: f32 = f32::from_bits(0x3f31_7180);
@@ -294,6 +294,16 @@ pub fn tanhf_chunk(chunk: &mut [f32; CHUNK]) {
     const Q1: f32 = -3.333_321_2e-2;
     const Q2: f32 = 1.580_717e-3;
     const N: usize = CHUNK;
+    // In WebAssembly the compiler leaves most of these steps scalar, every branch's work done
+    // for every lane, which is slower there than libm's own branches (2 million values in
+    // headless Chromium: 68–92 ms against 48–72 ms; natively 19 ms against 27 ms): the browser
+    // calls libm lane by lane.
+    if cfg!(target_arch = "wasm32") {
+        for v in chunk.iter_mut() {
+            *v = libm::tanhf(*v);
+        }
+        return;
+    }
     let x = *chunk;
     // One step per loop, with selects for branches, and no closures to inline first: so that
     // the lanes stay side by side in vector registers.
