@@ -6,8 +6,9 @@
 #   scripts/bench.sh            # everything (11 min here on 2026-12-24, an hour on slower machines)
 #   scripts/bench.sh native     # benches/engine.rs, the memory peak and benches/viewer.rs
 #   scripts/bench.sh browser    # tests/browser_perf.rs only
-#   scripts/bench.sh ratio [N]  # the standard drill natively, then in headless Chromium, N times
-#                               # (default 5), and each pair's wasm ÷ native per method
+#   scripts/bench.sh ratio [N]  # the standard drill natively, in headless Chromium and natively
+#                               # again, N times (default 5), and each pair's wasm ÷ native per
+#                               # method (native: the mean of the two tables around the browser)
 #
 # Timings are wall-clock: run it on a quiet machine, and compare medians. This machine's speed
 # changes within minutes, so the wasm ratio is taken from runs side by side (ratio), not from a
@@ -36,22 +37,29 @@ if [[ "$what" == ratio ]]; then
     "${native[@]}" --no-run
     "${browser[@]}" --no-run
     export WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-900}"
-    # The median of the native table's seven runs and of the browser's three, per method.
+    # The median of the native table's seven runs and of the browser's three, per method. The
+    # browser's runs are bracketed by a native table before and one after, whose mean is the
+    # pair's native figure: a stretch of the machine that begins or ends within the pair then
+    # weighs on both halves alike.
     median() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
-    printf '\n| pair | UTC | method | native s | wasm s | wasm ÷ native |\n| --- | --- | --- | --- | --- | --- |\n'
+    table() { RESCUEMAP_BENCH=standard-table "${native[@]}" 2>/dev/null; }
+    printf '\n| pair | UTC | method | native s (before, after) | wasm s | wasm ÷ native |\n| --- | --- | --- | --- | --- | --- |\n'
     for i in $(seq "$pairs"); do
         at="$(date -u +%H:%M)"
-        n="$(RESCUEMAP_BENCH=standard-table "${native[@]}" 2>/dev/null)"
+        n1="$(table)"
         b="$("${browser[@]}" -- --nocapture b_standard 2>&1)"
+        n2="$(table)"
         for method in adaptive empirical previous logodds; do
-            ns="$(awk -F' *[|] *' -v m="$method" '$2 == m { print $3 }' <<<"$n")"
+            figure() { awk -F' *[|] *' -v m="$method" '$2 == m { print $3 }' <<<"$1"; }
+            before="$(figure "$n1")"
+            after="$(figure "$n2")"
             ws="$(awk -v m="$method" '$1 == "standard" && $2 == m":" { print $4 }' <<<"$b" | median)"
-            if [[ -z "$ns" || -z "$ws" ]]; then
-                echo "pair $i: no $method figure (native: '$ns', wasm: '$ws')" >&2
+            if [[ -z "$before" || -z "$after" || -z "$ws" ]]; then
+                echo "pair $i: no $method figure (native: '$before', '$after', wasm: '$ws')" >&2
                 exit 1
             fi
-            awk -v i="$i" -v at="$at" -v m="$method" -v n="$ns" -v w="$ws" \
-                'BEGIN { printf "| %s | %s | %s | %.3f | %.3f | %.2f |\n", i, at, m, n, w, w / n }'
+            awk -v i="$i" -v at="$at" -v m="$method" -v a="$before" -v c="$after" -v w="$ws" \
+                'BEGIN { n = (a + c) / 2; printf "| %s | %s | %s | %.3f (%.3f, %.3f) | %.3f | %.2f |\n", i, at, m, n, a, c, w, w / n }'
         done
     done
 fi
