@@ -305,32 +305,39 @@ fn absorb_span(last: &mut (usize, usize, usize), next: (usize, usize, usize)) ->
 /// A window's few thousand entries of a channel are sorted a byte of the cell index at a time
 /// (least significant first, each pass keeping the order of the one before), which takes a
 /// third of the comparisons of a general sort; a handful are sorted by comparison.
-fn sort_by_cell(v: &mut Vec<(u32, u32)>, scratch: &mut Vec<(u32, u32)>) {
+fn sort_by_cell(v: &mut [(u32, u32)], scratch: &mut Vec<(u32, u32)>) {
     if v.len() < 64 {
         v.sort_unstable_by_key(|e| e.0);
         return;
     }
     let top = v.iter().map(|e| e.0).max().unwrap_or(0);
-    // Every slot of the scratch is written in each pass, and the two swap places after it, so
-    // they are sized once.
-    scratch.clear();
-    scratch.resize(v.len(), (0, 0));
+    // Every slot of the scratch's first v.len() is written in each pass, so it is only grown,
+    // never filled again; the passes go back and forth between the two.
+    let n = v.len();
+    if scratch.len() < n {
+        scratch.resize(n, (0, 0));
+    }
+    let (mut from, mut to) = (&mut v[..], &mut scratch[..n]);
     let mut shift = 0;
     while shift < 32 && (top >> shift) != 0 {
         let mut counts = [0usize; 257];
-        for e in v.iter() {
+        for e in from.iter() {
             counts[((e.0 >> shift) & 0xff) as usize + 1] += 1;
         }
         for b in 0..256 {
             counts[b + 1] += counts[b];
         }
-        for &e in v.iter() {
+        for &e in from.iter() {
             let slot = &mut counts[((e.0 >> shift) & 0xff) as usize];
-            scratch[*slot] = e;
+            to[*slot] = e;
             *slot += 1;
         }
-        std::mem::swap(v, scratch);
+        std::mem::swap(&mut from, &mut to);
         shift += 8;
+    }
+    // After an odd number of passes the order is in the scratch.
+    if (shift / 8) % 2 == 1 {
+        v.copy_from_slice(&scratch[..n]);
     }
 }
 
