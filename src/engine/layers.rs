@@ -470,6 +470,11 @@ impl LayerSet {
     pub fn sample(&self, l: Layer, xy: [f64; 2]) -> Option<(f32, [f32; 2])> {
         sample_field(&self.grid, &self.h[l.index()], xy)
     }
+
+    /// [`LayerSet::sample`] of several layers at one point.
+    pub fn sample_all<const N: usize>(&self, layers: [Layer; N], xy: [f64; 2]) -> [Option<(f32, [f32; 2])>; N] {
+        sample_fields(&self.grid, layers.map(|l| &self.h[l.index()][..]), xy)
+    }
 }
 
 /// The layers H of the labels so far, kept up to date one window at a time.
@@ -763,21 +768,36 @@ pub(crate) fn pow2_reciprocal_f32(s: f32) -> Option<f32> {
 /// gives the same bits (the reciprocal is exact, and both round the same exact quotient once).
 #[inline]
 pub fn sample_field(grid: &GridSpec, field: &[f32], xy: [f64; 2]) -> Option<(f32, [f32; 2])> {
+    let [sample] = sample_fields(grid, [field], xy);
+    sample
+}
+
+/// [`sample_field`] of several fields of the grid at one point, bit for bit, the point's place
+/// on the lattice found once for all of them.
+pub fn sample_fields<const N: usize>(
+    grid: &GridSpec,
+    fields: [&[f32]; N],
+    xy: [f64; 2],
+) -> [Option<(f32, [f32; 2])>; N] {
     let inv = pow2_reciprocal(grid.cell_m);
     let (fu, fv) = corner_coords(grid, inv, xy);
     let (w, h) = (grid.width, grid.height);
     // Signed conversions: the same values as unsigned ones for these in-range coordinates, and
     // single instructions on x86-64 where the unsigned ones are not.
     if !(fu >= 0.0 && fv >= 0.0 && fu < w.saturating_sub(1) as f64 && fv < h.saturating_sub(1) as f64) {
-        return None;
+        return [None; N];
     }
     let (x0, y0) = (fu as i64, fv as i64);
     let (tx, ty) = ((fu - x0 as f64) as f32, (fv - y0 as f64) as f32);
     let (x0, y0) = (x0 as usize, y0 as usize);
     let i = y0 * w + x0;
-    let (&[v00, v10], &[v01, v11]) = (field.get(i..i + 2)?.first_chunk()?, field.get(i + w..i + w + 2)?.first_chunk()?);
-    let (value, gx, gy) = bilinear([v00, v10, v01, v11], tx, ty, GradientScale::new(grid.cell_m, inv));
-    Some((value, [gx, gy]))
+    let scale = GradientScale::new(grid.cell_m, inv);
+    fields.map(|field| {
+        let (&[v00, v10], &[v01, v11]) =
+            (field.get(i..i + 2)?.first_chunk()?, field.get(i + w..i + w + 2)?.first_chunk()?);
+        let (value, gx, gy) = bilinear([v00, v10, v01, v11], tx, ty, scale);
+        Some((value, [gx, gy]))
+    })
 }
 
 /// A world point in the coordinates of the cell-centre lattice that [`sample_field`]

@@ -635,15 +635,17 @@ impl Engine {
             for h in candidates.normals(rel, pose.yaw_rad, per_scan) {
                 let p = [pose.xy[0] + h.rel[0], pose.xy[1] + h.rel[1]];
                 let normal = [h.normal[0] as f32, h.normal[1] as f32];
-                let (layers_used, sc, target): (&[Layer], &[f64], &mut Evidence) = if pose.indoor {
-                    (&[Layer::InPo, Layer::InPm], indoor_scales, &mut ind)
+                // The layers' values at the hit, the point's place on the grid found once.
+                let (samples, sc, target) = if pose.indoor {
+                    let [a, b] = prior.sample_all([Layer::InPo, Layer::InPm], p);
+                    ([a, b, None, None], &indoor_scales[..], &mut ind)
                 } else {
-                    (&[Layer::Po, Layer::Pm, Layer::Co, Layer::Cm], scales, &mut out)
+                    (prior.sample_all([Layer::Po, Layer::Pm, Layer::Co, Layer::Cm], p), &scales[..], &mut out)
                 };
                 let mut e = HitEvidence { values: [0.0; 4], grads: [[0.0; 2]; 4], normal };
                 let mut inside = true;
-                for (i, &l) in layers_used.iter().enumerate() {
-                    match prior.sample(l, p) {
+                for (i, &sample) in samples.iter().take(sc.len()).enumerate() {
+                    match sample {
                         Some((v, g)) => {
                             let s = sc[i] as f32;
                             e.values[i] = v / s;
