@@ -96,41 +96,48 @@ impl<'a> CellTerms<'a> {
         }
     }
 
-    fn h(&self, l: Layer, i: usize) -> f32 {
-        self.layers[l.index()][i]
+    /// Cell i's six layers, in `Layer::index` order.
+    #[inline(always)]
+    fn cell(&self, i: usize) -> [f32; 6] {
+        self.layers.map(|h| h[i])
     }
 
-    /// M_obs (Eq. 3), with the [`Shrinkage`] if any.
-    fn m(&self, i: usize) -> f32 {
-        let eq3 = |[a, b, c, d]: [f32; 4]| {
-            a * self.h(Layer::Po, i) - b * self.h(Layer::Pm, i) + c * self.h(Layer::Co, i) - d * self.h(Layer::Cm, i)
-        };
+    /// M_obs (Eq. 3) of a cell's layers `h`, with the [`Shrinkage`] if any.
+    #[inline(always)]
+    fn m(&self, h: &[f32; 6]) -> f32 {
+        let at = |l: Layer| h[l.index()];
+        let eq3 =
+            |[a, b, c, d]: [f32; 4]| a * at(Layer::Po) - b * at(Layer::Pm) + c * at(Layer::Co) - d * at(Layer::Cm);
         match &self.shrink {
             None => eq3(self.w),
             Some(s) => {
                 let [a, b, _, _] = s.prior;
-                let n = a * self.h(Layer::Po, i) + b * self.h(Layer::Pm, i);
+                let n = a * at(Layer::Po) + b * at(Layer::Pm);
                 s.blend(n, eq3(self.w), eq3(s.prior), self.alpha[0])
             }
         }
     }
 
-    /// M̃_obs (Eq. 4), with the [`Shrinkage`] if any.
-    fn m_indoor(&self, i: usize) -> f32 {
-        let eq4 = |[a, b]: [f32; 2]| a * self.h(Layer::InPo, i) - b * self.h(Layer::InPm, i);
+    /// M̃_obs (Eq. 4) of a cell's layers `h`, with the [`Shrinkage`] if any.
+    #[inline(always)]
+    fn m_indoor(&self, h: &[f32; 6]) -> f32 {
+        let at = |l: Layer| h[l.index()];
+        let eq4 = |[a, b]: [f32; 2]| a * at(Layer::InPo) - b * at(Layer::InPm);
         match &self.shrink {
             None => eq4(self.wi),
             Some(s) => {
                 let [a, b] = s.prior_indoor;
-                let n = a * self.h(Layer::InPo, i) + b * self.h(Layer::InPm, i);
+                let n = a * at(Layer::InPo) + b * at(Layer::InPm);
                 s.blend(n, eq4(self.wi), eq4(s.prior_indoor), self.alpha[1])
             }
         }
     }
 
-    /// The indoor position+LRS evidence outweighs the outdoor one.
-    fn indoor(&self, i: usize) -> bool {
-        self.h(Layer::InPo, i) + self.h(Layer::InPm, i) > self.h(Layer::Po, i) + self.h(Layer::Pm, i)
+    /// The indoor position+LRS evidence of a cell's layers `h` outweighs the outdoor one.
+    #[inline(always)]
+    fn indoor(&self, h: &[f32; 6]) -> bool {
+        let at = |l: Layer| h[l.index()];
+        at(Layer::InPo) + at(Layer::InPm) > at(Layer::Po) + at(Layer::Pm)
     }
 }
 
@@ -162,9 +169,9 @@ impl FusedMap {
     ) -> FusedMap {
         let terms = CellTerms::new(layers, weights, indoor_weights, shrinkage);
         let n = layers.grid.len();
-        let m_outdoor: Vec<f32> = (0..n).map(|i| terms.m(i)).collect();
-        let m_indoor: Vec<f32> = (0..n).map(|i| terms.m_indoor(i)).collect();
-        let indoor: Vec<bool> = (0..n).map(|i| terms.indoor(i)).collect();
+        let m_outdoor: Vec<f32> = (0..n).map(|i| terms.m(&terms.cell(i))).collect();
+        let m_indoor: Vec<f32> = (0..n).map(|i| terms.m_indoor(&terms.cell(i))).collect();
+        let indoor: Vec<bool> = (0..n).map(|i| terms.indoor(&terms.cell(i))).collect();
         let (a_out, a_in) = (weights.alpha as f32, indoor_weights.alpha as f32);
         let before: Vec<CellClass> = (0..n)
             .map(|i| {
@@ -214,9 +221,12 @@ impl FusedMap {
             let row = y * width;
             let end = row + x1.min(width);
             let start = (row + x0).min(end);
-            for (i, v) in field[start..end].iter_mut().enumerate().map(|(j, v)| (start + j, v)) {
+            // The row's part of each layer, so that the cells' loop reads without index checks.
+            let rows = terms.layers.map(|h| &h[start..end]);
+            for (j, v) in field[start..end].iter_mut().enumerate() {
+                let h = rows.map(|r| r[j]);
                 // As boundary_field of the map fuse makes.
-                *v = if terms.indoor(i) { terms.m_indoor(i) - alpha_in } else { terms.m(i) - alpha };
+                *v = if terms.indoor(&h) { terms.m_indoor(&h) - alpha_in } else { terms.m(&h) - alpha };
             }
         }
     }
