@@ -792,12 +792,16 @@ pub fn sample_fields<const N: usize>(
     let (x0, y0) = (x0 as usize, y0 as usize);
     let i = y0 * w + x0;
     let scale = GradientScale::new(grid.cell_m, inv);
-    fields.map(|field| {
-        let (&[v00, v10], &[v01, v11]) =
-            (field.get(i..i + 2)?.first_chunk()?, field.get(i + w..i + w + 2)?.first_chunk()?);
-        let (value, gx, gy) = bilinear([v00, v10, v01, v11], tx, ty, scale);
-        Some((value, [gx, gy]))
-    })
+    // A loop rather than `map` with `?`, whose closure the compiler left out of line.
+    let mut out = [None; N];
+    for (out, field) in out.iter_mut().zip(fields) {
+        let corners = |at: usize| field.get(at..at + 2).and_then(|c| c.first_chunk::<2>());
+        if let (Some(&[v00, v10]), Some(&[v01, v11])) = (corners(i), corners(i + w)) {
+            let (value, gx, gy) = bilinear([v00, v10, v01, v11], tx, ty, scale);
+            *out = Some((value, [gx, gy]));
+        }
+    }
+    out
 }
 
 /// A world point in the coordinates of the cell-centre lattice that [`sample_field`]

@@ -190,15 +190,18 @@ pub struct LinkEvidence {
 impl LinkEvidence {
     /// Every cell the link crosses.
     pub fn new(heard: bool, cells: &[[f32; 4]]) -> LinkEvidence {
-        let mut lanes = vec![[[0.0; CHUNK]; 4]; cells.len().div_ceil(CHUNK)];
-        for (k, chunk) in lanes.iter_mut().enumerate() {
-            for i in 0..CHUNK {
-                let c = cells.get(k * CHUNK + i).unwrap_or(&cells[0]);
-                for (layer, v) in chunk.iter_mut().zip(c) {
-                    layer[i] = *v;
+        let lanes = (0..cells.len().div_ceil(CHUNK))
+            .map(|k| {
+                let mut chunk = [[0.0; CHUNK]; 4];
+                for i in 0..CHUNK {
+                    let c = cells.get(k * CHUNK + i).unwrap_or(&cells[0]);
+                    for (layer, v) in chunk.iter_mut().zip(c) {
+                        layer[i] = *v;
+                    }
                 }
-            }
-        }
+                chunk
+            })
+            .collect();
         LinkEvidence { heard, len: cells.len(), lanes }
     }
 
