@@ -465,13 +465,8 @@ impl LayerSet {
         LayerSet { grid, h }
     }
 
-    /// Value and gradient (per metre) of layer `l` at a world point, bilinear between cell
-    /// centres; `None` outside the grid.
-    pub fn sample(&self, l: Layer, xy: [f64; 2]) -> Option<(f32, [f32; 2])> {
-        sample_field(&self.grid, &self.h[l.index()], xy)
-    }
-
-    /// [`LayerSet::sample`] of several layers at one point.
+    /// Value and gradient (per metre) of each of `layers` at a world point, bilinear between
+    /// cell centres; `None` outside the grid.
     pub fn sample_all<const N: usize>(&self, layers: [Layer; N], xy: [f64; 2]) -> [Option<(f32, [f32; 2])>; N] {
         sample_fields(&self.grid, layers.map(|l| &self.h[l.index()][..]), xy)
     }

@@ -644,10 +644,10 @@ impl Engine {
                 };
                 let mut e = HitEvidence { values: [0.0; 4], grads: [[0.0; 2]; 4], normal };
                 let mut inside = true;
-                for (i, &sample) in samples.iter().take(sc.len()).enumerate() {
+                for (i, (&sample, &s)) in samples.iter().zip(sc).enumerate() {
                     match sample {
                         Some((v, g)) => {
-                            let s = sc[i] as f32;
+                            let s = s as f32;
                             e.values[i] = v / s;
                             e.grads[i] = [g[0] / s, g[1] / s];
                         }
