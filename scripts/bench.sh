@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Runs every benchmark of docs/performance.md and prints its tables: the native benchmarks
 # (benches/engine.rs: criterion, then the tables), the peak memory of the heavy drill in a
-# process of its own, and the same drills in headless Chromium (tests/browser_perf.rs).
+# process of its own, and the same drills in headless Chromium (tests/browser_perf.rs), with the
+# viewer's frames while it ingests the heavy one (tests/browser_viewer.rs).
 #
 #   scripts/bench.sh            # everything (11 min here on 2026-12-24, an hour on slower machines)
 #   scripts/bench.sh native     # benches/engine.rs, the memory peak and benches/viewer.rs
-#   scripts/bench.sh browser    # tests/browser_perf.rs only
+#   scripts/bench.sh browser    # tests/browser_perf.rs and tests/browser_viewer.rs only
 #   scripts/bench.sh ratio [N]  # the standard drill natively, in headless Chromium and natively
 #                               # again, N times (default 5), and each pair's wasm ÷ native per
 #                               # method (native: the mean of the two tables around the browser)
@@ -68,4 +69,7 @@ if [[ "$what" == all || "$what" == browser ]]; then
     printf '\n== headless Chromium (tests/browser_perf.rs)\n'
     WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-7200}" \
         cargo test --release --target wasm32-unknown-unknown --no-default-features --test browser_perf -- --nocapture
+    printf '\n== the viewer in headless Chromium, reading and ingesting the heavy drill (tests/browser_viewer.rs)\n'
+    WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-7200}" \
+        cargo test --release --target wasm32-unknown-unknown --test browser_viewer -- --nocapture
 fi

@@ -15,27 +15,11 @@ use rescuemap::engine::{Engine, EngineConfig, Method};
 use wasm_bindgen::JsCast;
 use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
 
+mod browser_common;
+
+use browser_common::{canvas, document, drop_files, sleep_ms};
+
 wasm_bindgen_test_configure!(run_in_browser);
-
-fn document() -> web_sys::Document {
-    web_sys::window().unwrap().document().unwrap()
-}
-
-async fn sleep_ms(ms: i32) {
-    let p = js_sys::Promise::new(&mut |resolve, _| {
-        web_sys::window().unwrap().set_timeout_with_callback_and_timeout_and_arguments_0(&resolve, ms).unwrap();
-    });
-    wasm_bindgen_futures::JsFuture::from(p).await.unwrap();
-}
-
-fn canvas(id: &str) -> web_sys::HtmlCanvasElement {
-    let c = document().create_element("canvas").unwrap().dyn_into::<web_sys::HtmlCanvasElement>().unwrap();
-    c.set_id(id);
-    c.style().set_property("width", "1280px").unwrap();
-    c.style().set_property("height", "800px").unwrap();
-    document().body().unwrap().append_child(&c).unwrap();
-    c
-}
 
 /// The files of the example drill folder (3 nodes, one minute, with a truth), as a user who
 /// selects them all in the folder drops them.
@@ -46,25 +30,6 @@ const EXAMPLE: [(&str, &[u8]); 5] = [
     ("scans.csv", include_bytes!("../sample-logs/example-drill/scans.csv")),
     ("truth.geojson", include_bytes!("../sample-logs/example-drill/truth.geojson")),
 ];
-
-/// What a user's drop of these files dispatches on the canvas.
-fn drop_files(target: &web_sys::HtmlCanvasElement, files: &[(&str, &[u8])]) {
-    let dt = web_sys::DataTransfer::new().unwrap();
-    for (name, bytes) in files {
-        let parts = js_sys::Array::new();
-        parts.push(&js_sys::Uint8Array::from(*bytes));
-        let file = web_sys::File::new_with_u8_array_sequence(&parts, name).unwrap();
-        dt.items().add_with_file(&file).unwrap();
-    }
-    for kind in ["dragenter", "dragover", "drop"] {
-        let init = web_sys::DragEventInit::new();
-        init.set_bubbles(true);
-        init.set_cancelable(true);
-        init.set_data_transfer(Some(&dt));
-        let event = web_sys::DragEvent::new_with_event_init_dict(kind, &init).unwrap();
-        target.dispatch_event(&event).unwrap();
-    }
-}
 
 #[wasm_bindgen_test]
 async fn a_dropped_drill_is_fused_as_the_engine_fuses_it() {
