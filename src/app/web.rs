@@ -73,6 +73,7 @@ pub async fn start_on(canvas_id: &str, sample: bool) -> Result<eframe::WebRunner
         .and_then(|d| d.get_element_by_id(canvas_id))
         .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
         .ok_or_else(|| format!("the page has no <canvas id=\"{canvas_id}\">"))?;
+    without_multisampling(&canvas);
     let runner = eframe::WebRunner::new();
     runner
         .start(
@@ -87,6 +88,21 @@ pub async fn start_on(canvas_id: &str, sample: bool) -> Result<eframe::WebRunner
         .map_err(|e| js_text(&e))?;
     hide_loading();
     Ok(runner)
+}
+
+/// Creates the canvas's WebGL2 context without multisampling (nor depth or stencil buffers),
+/// before eframe asks for it. eframe asks with the browser's default attributes, which
+/// multisample every pixel of the canvas; egui smooths its own edges (its meshes feather them
+/// by a pixel), so that only multiplies the work of each frame, by four where WebGL runs in
+/// software. A canvas keeps the context it was first asked for, whatever attributes later
+/// asks give, so eframe draws into this one. Where there is no WebGL2, nothing is created and
+/// eframe takes WebGL 1 as before.
+fn without_multisampling(canvas: &web_sys::HtmlCanvasElement) {
+    let attributes = web_sys::WebGlContextAttributes::new();
+    attributes.set_antialias(false);
+    attributes.set_depth(false);
+    attributes.set_stencil(false);
+    let _ = canvas.get_context_with_context_options("webgl2", &attributes);
 }
 
 /// The hidden file input behind "Open…".
