@@ -37,6 +37,11 @@ async fn a_dropped_drill_is_fused_as_the_engine_fuses_it() {
     let runner = rescuemap::app::start_on("browser-app-canvas", false).await.unwrap();
     sleep_ms(200).await;
     assert!(runner.app_mut::<ViewerApp>().unwrap().session().is_none());
+    // eframe draws into the context the viewer created first, which does not multisample
+    // (the browser's default one does).
+    let gl = c.get_context("webgl2").unwrap().unwrap().dyn_into::<web_sys::WebGl2RenderingContext>().unwrap();
+    let attributes = gl.get_context_attributes().unwrap();
+    assert_eq!((attributes.get_antialias(), attributes.get_depth()), (Some(false), Some(false)));
 
     drop_files(&c, &EXAMPLE);
     // 60 windows fuse in about a second. No deadline of its own: a hang is the test runner's

@@ -92,11 +92,12 @@ pub async fn start_on(canvas_id: &str, sample: bool) -> Result<eframe::WebRunner
 
 /// Creates the canvas's WebGL2 context without multisampling (nor depth or stencil buffers),
 /// before eframe asks for it. eframe asks with the browser's default attributes, which
-/// multisample every pixel of the canvas; egui smooths its own edges (its meshes feather them
-/// by a pixel), so that only multiplies the work of each frame, by four where WebGL runs in
-/// software. A canvas keeps the context it was first asked for, whatever attributes later
-/// asks give, so eframe draws into this one. Where there is no WebGL2, nothing is created and
-/// eframe takes WebGL 1 as before.
+/// multisample every pixel of the canvas (four samples to a pixel); egui smooths its own edges
+/// (its meshes feather them by a pixel), so that only adds to each frame's work, which a
+/// software renderer pays in full (a third of the frame rate in headless Chromium:
+/// docs/performance.md, "heavy"). A canvas keeps the context it was first asked for, whatever
+/// attributes later asks give, so eframe draws into this one (tests/browser_app.rs checks
+/// it). Where there is no WebGL2, nothing is created and eframe takes WebGL 1 as before.
 fn without_multisampling(canvas: &web_sys::HtmlCanvasElement) {
     let attributes = web_sys::WebGlContextAttributes::new();
     attributes.set_antialias(false);
