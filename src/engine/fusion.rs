@@ -169,9 +169,15 @@ impl FusedMap {
     ) -> FusedMap {
         let terms = CellTerms::new(layers, weights, indoor_weights, shrinkage);
         let n = layers.grid.len();
-        let m_outdoor: Vec<f32> = (0..n).map(|i| terms.m(&terms.cell(i))).collect();
-        let m_indoor: Vec<f32> = (0..n).map(|i| terms.m_indoor(&terms.cell(i))).collect();
-        let indoor: Vec<bool> = (0..n).map(|i| terms.indoor(&terms.cell(i))).collect();
+        // Each cell's six layers gathered once for its three terms.
+        let (mut m_outdoor, mut m_indoor, mut indoor) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for i in 0..n {
+            let h = terms.cell(i);
+            m_outdoor.push(terms.m(&h));
+            m_indoor.push(terms.m_indoor(&h));
+            indoor.push(terms.indoor(&h));
+        }
         let (a_out, a_in) = (weights.alpha as f32, indoor_weights.alpha as f32);
         let before: Vec<CellClass> = (0..n)
             .map(|i| {
