@@ -23,6 +23,10 @@ use rescuemap::sim::{Scenario, simulate};
 use wasm_bindgen::JsCast;
 use wasm_bindgen_test::{console_log, wasm_bindgen_test, wasm_bindgen_test_configure};
 
+mod browser_common;
+
+use browser_common::percentile;
+
 wasm_bindgen_test_configure!(run_in_browser);
 
 /// Lets the browser run its event loop once (a macrotask, so ChromeDriver's requests get in).
@@ -44,12 +48,6 @@ fn memory_mb() -> f64 {
     let memory: js_sys::WebAssembly::Memory = wasm_bindgen::memory().unchecked_into();
     let buffer: js_sys::ArrayBuffer = memory.buffer().unchecked_into();
     buffer.byte_length() as f64 / 1e6
-}
-
-fn percentile(v: &[f64], p: f64) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
 fn simulated(text: &str, edit: impl FnOnce(&mut Scenario)) -> Drill {

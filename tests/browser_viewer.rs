@@ -26,18 +26,12 @@ use wasm_bindgen_test::{console_log, wasm_bindgen_test, wasm_bindgen_test_config
 
 mod browser_common;
 
-use browser_common::{canvas, drop_files, sleep_ms};
+use browser_common::{canvas, drop_files, percentile, sleep_ms};
 
 wasm_bindgen_test_configure!(run_in_browser);
 
 fn window() -> web_sys::Window {
     web_sys::window().unwrap()
-}
-
-fn percentile(v: &[f64], p: f64) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    v.get(((v.len().saturating_sub(1)) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
 }
 
 /// The callback of every frame, kept where it can ask for the next one.

@@ -1,5 +1,5 @@
-//! What the browser tests of the viewer share: a canvas to start it on, a pause that lets the
-//! browser run, and a user's drop of files.
+//! What the browser tests and benchmarks share: a canvas to start the viewer on, a pause that
+//! lets the browser run, a user's drop of files, and the percentiles the benchmarks print.
 #![allow(dead_code, clippy::unwrap_used)]
 
 use wasm_bindgen::JsCast;
@@ -41,4 +41,11 @@ pub fn drop_files(target: &web_sys::HtmlCanvasElement, files: &[(&str, &[u8])]) 
         let event = web_sys::DragEvent::new_with_event_init_dict(kind, &init).unwrap();
         target.dispatch_event(&event).unwrap();
     }
+}
+
+/// The value at fraction `p` of the sorted values (the nearest rank); NaN for none.
+pub fn percentile(v: &[f64], p: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(((v.len().saturating_sub(1)) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
 }
