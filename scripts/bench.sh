@@ -44,6 +44,8 @@ if [[ "$what" == ratio ]]; then
     # weighs on both halves alike.
     median() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
     table() { RESCUEMAP_BENCH=standard-table "${native[@]}" 2>/dev/null; }
+    # A method's median seconds in a table's output: figure TABLE METHOD.
+    figure() { awk -F' *[|] *' -v m="$2" '$2 == m { print $3 }' <<<"$1"; }
     printf '\n| pair | UTC | method | native s (before, after) | wasm s | wasm ÷ native |\n| --- | --- | --- | --- | --- | --- |\n'
     for i in $(seq "$pairs"); do
         at="$(date -u +%H:%M)"
@@ -51,9 +53,8 @@ if [[ "$what" == ratio ]]; then
         b="$("${browser[@]}" -- --nocapture b_standard 2>&1)"
         n2="$(table)"
         for method in adaptive empirical previous logodds; do
-            figure() { awk -F' *[|] *' -v m="$method" '$2 == m { print $3 }' <<<"$1"; }
-            before="$(figure "$n1")"
-            after="$(figure "$n2")"
+            before="$(figure "$n1" "$method")"
+            after="$(figure "$n2" "$method")"
             ws="$(awk -v m="$method" '$1 == "standard" && $2 == m":" { print $4 }' <<<"$b" | median)"
             if [[ -z "$before" || -z "$after" || -z "$ws" ]]; then
                 echo "pair $i: no $method figure (native: '$before', '$after', wasm: '$ws')" >&2
