@@ -19,54 +19,70 @@ use egui::{Color32, RichText};
 /// Narrower than this, or taller than wide, is laid out as portrait.
 const PORTRAIT_BELOW_PX: f32 = 1000.0;
 
+/// A panel's frame without its fill: the window is cleared to the panel colour
+/// ([`ViewerApp`]'s `clear_color`), so a panel's pixels are the clear's, which costs next to
+/// nothing, instead of a filled rectangle's over it. A browser without a GPU draws in software,
+/// where a screenful of filled pixels takes 16–20 ms of CPU a frame (docs/performance.md).
+fn panel_frame(style: &egui::Style) -> egui::Frame {
+    egui::Frame::side_top_panel(style).fill(Color32::TRANSPARENT)
+}
+
 pub fn frame_ui(app: &mut ViewerApp, ui: &mut egui::Ui) {
     let screen = ui.ctx().content_rect();
     let portrait = screen.width() < screen.height() || screen.width() < PORTRAIT_BELOW_PX;
     let mut commands = std::mem::take(&mut app.commands);
-    egui::Panel::top("top_bar").show(ui, |ui| top_bar_ui(app, ui, portrait, &mut commands));
-    egui::Panel::bottom("timeline").show(ui, |ui| {
+    let frame = panel_frame(ui.style());
+    egui::Panel::top("top_bar").frame(frame).show(ui, |ui| top_bar_ui(app, ui, portrait, &mut commands));
+    egui::Panel::bottom("timeline").frame(frame).show(ui, |ui| {
         ui.add_space(4.0);
         let info = time_info(app);
         timeline_ui(ui, &app.time, &info, &mut commands);
     });
     if portrait {
-        egui::Panel::bottom("details").resizable(true).default_size(screen.height() * 0.36).show(ui, |ui| {
-            ui.horizontal(|ui| {
-                for (tab, name) in
-                    [(InfoTab::Layers, "Layers"), (InfoTab::Inspector, "Inspector"), (InfoTab::Weights, "Weights")]
-                {
-                    if ui.selectable_label(app.settings.tab == tab, name).clicked() {
-                        commands.push(Command::SetTab(tab));
+        egui::Panel::bottom("details").frame(frame).resizable(true).default_size(screen.height() * 0.36).show(
+            ui,
+            |ui| {
+                ui.horizontal(|ui| {
+                    for (tab, name) in
+                        [(InfoTab::Layers, "Layers"), (InfoTab::Inspector, "Inspector"), (InfoTab::Weights, "Weights")]
+                    {
+                        if ui.selectable_label(app.settings.tab == tab, name).clicked() {
+                            commands.push(Command::SetTab(tab));
+                        }
                     }
-                }
-            });
-            ui.separator();
-            egui::ScrollArea::vertical().show(ui, |ui| match app.settings.tab {
-                InfoTab::Layers => layers_column_ui(app, ui, &mut commands),
-                InfoTab::Inspector => inspector_column_ui(app, ui, &mut commands),
-                InfoTab::Weights => weights_column_ui(app, ui, &mut commands),
-            });
-        });
+                });
+                ui.separator();
+                egui::ScrollArea::vertical().show(ui, |ui| match app.settings.tab {
+                    InfoTab::Layers => layers_column_ui(app, ui, &mut commands),
+                    InfoTab::Inspector => inspector_column_ui(app, ui, &mut commands),
+                    InfoTab::Weights => weights_column_ui(app, ui, &mut commands),
+                });
+            },
+        );
     } else {
         if app.settings.show_layers {
-            egui::Panel::left("layers").resizable(true).default_size(290.0).max_size(screen.width() * 0.3).show(
-                ui,
-                |ui| {
+            egui::Panel::left("layers")
+                .frame(frame)
+                .resizable(true)
+                .default_size(290.0)
+                .max_size(screen.width() * 0.3)
+                .show(ui, |ui| {
                     egui::ScrollArea::vertical().show(ui, |ui| layers_column_ui(app, ui, &mut commands));
-                },
-            );
+                });
         }
         if app.settings.show_details {
-            egui::Panel::right("details").resizable(true).default_size(380.0).max_size(screen.width() * 0.4).show(
-                ui,
-                |ui| {
+            egui::Panel::right("details")
+                .frame(frame)
+                .resizable(true)
+                .default_size(380.0)
+                .max_size(screen.width() * 0.4)
+                .show(ui, |ui| {
                     egui::ScrollArea::vertical().show(ui, |ui| {
                         inspector_column_ui(app, ui, &mut commands);
                         ui.separator();
                         weights_column_ui(app, ui, &mut commands);
                     });
-                },
-            );
+                });
         }
     }
     egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| map_column_ui(app, ui, &mut commands));

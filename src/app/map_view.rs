@@ -78,6 +78,8 @@ struct Slot {
     handle: TextureHandle,
     key: ImageKey,
     legend: Legend,
+    /// Every pixel opaque: drawn at full opacity, the image hides what is under it.
+    opaque: bool,
 }
 
 /// One texture per layer kind that has been shown.
@@ -133,16 +135,18 @@ impl MapTextures {
             return;
         };
         let image = fit_to_side(image, ctx.input(|i| i.max_texture_side));
+        let opaque = image.pixels.iter().all(|p| p.a() == u8::MAX);
         self.uploads += 1;
         match self.slots.get_mut(&kind) {
             Some(slot) => {
                 slot.handle.set(image, TextureOptions::NEAREST);
                 slot.key = key;
                 slot.legend = legend;
+                slot.opaque = opaque;
             }
             None => {
                 let handle = ctx.load_texture(format!("layer {}", kind.label()), image, TextureOptions::NEAREST);
-                self.slots.insert(kind, Slot { handle, key, legend });
+                self.slots.insert(kind, Slot { handle, key, legend, opaque });
             }
         }
     }
@@ -204,6 +208,32 @@ fn north_arrow(painter: &egui::Painter, rect: Rect) {
     painter.text(c + vec2(0.0, -16.0), Align2::CENTER_BOTTOM, "N", FontId::proportional(13.0), Color32::BLACK);
 }
 
+const MAP_BACKGROUND: Color32 = Color32::from_rgb(214, 218, 222);
+
+/// The map's background in `rect` as one mesh (not feathered, so its pieces meet without a
+/// seam): all of `rect`, or, when `hidden` (a part of it that an opaque image covers) is
+/// given, the bands of `rect` around that part. A software renderer pays for every pixel
+/// filled, and the map image covers most of the map.
+fn background(rect: Rect, hidden: Option<Rect>) -> Shape {
+    let mut mesh = egui::Mesh::default();
+    match hidden.map(|h| h.intersect(rect)).filter(|h| h.is_positive()) {
+        None => mesh.add_colored_rect(rect, MAP_BACKGROUND),
+        Some(h) => {
+            let (l, r, t, b) = (rect.left(), rect.right(), rect.top(), rect.bottom());
+            let bands = [
+                Rect::from_min_max(Pos2::new(l, t), Pos2::new(r, h.top())),
+                Rect::from_min_max(Pos2::new(l, h.bottom()), Pos2::new(r, b)),
+                Rect::from_min_max(Pos2::new(l, h.top()), Pos2::new(h.left(), h.bottom())),
+                Rect::from_min_max(Pos2::new(h.right(), h.top()), Pos2::new(r, h.bottom())),
+            ];
+            for band in bands.into_iter().filter(|b| b.is_positive()) {
+                mesh.add_colored_rect(band, MAP_BACKGROUND);
+            }
+        }
+    }
+    Shape::mesh(mesh)
+}
+
 /// The map: layers in `layers` order with their opacity, then the overlays.
 #[allow(clippy::too_many_arguments)]
 pub fn map_ui(
@@ -219,9 +249,9 @@ pub fn map_ui(
     let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
     response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, "Map"));
     let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 0.0, Color32::from_rgb(214, 218, 222));
     let mut out = MapResponse::default();
     let Some(grid) = grid else {
+        painter.add(background(rect, None));
         painter.text(
             rect.center(),
             Align2::CENTER_CENTER,
@@ -262,6 +292,9 @@ pub fn map_ui(
     let b = grid.bounds();
     let image_rect = Rect::from_two_pos(tf.pos([b.min_x, b.max_y]), tf.pos([b.max_x, b.min_y]));
     let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+    let bottom = layers.iter().filter(|l| l.visible).find_map(|l| textures.slots.get(&l.kind).map(|s| (l, s)));
+    let hides = bottom.is_some_and(|(l, s)| s.opaque && l.opacity >= 1.0);
+    painter.add(background(rect, hides.then_some(image_rect)));
     for l in layers.iter().filter(|l| l.visible) {
         if let Some(slot) = textures.slots.get(&l.kind) {
             painter.image(slot.handle.id(), image_rect, uv, Color32::WHITE.gamma_multiply(l.opacity));
@@ -344,6 +377,31 @@ mod tests {
         let after = ScreenFromWorld { rect, center: v.center, px_per_m: v.px_per_m }.world(anchor);
         assert!((before[0] - after[0]).abs() < 1e-9 && (before[1] - after[1]).abs() < 1e-9);
         assert_eq!(v.px_per_m, 6.0);
+    }
+
+    #[test]
+    fn the_background_leaves_out_what_an_opaque_image_hides() {
+        let area = |s: &Shape| match s {
+            Shape::Mesh(m) => m
+                .indices
+                .chunks(3)
+                .map(|t| {
+                    let [a, b, c] = [t[0], t[1], t[2]].map(|i| m.vertices[i as usize].pos);
+                    ((b - a).x * (c - a).y - (c - a).x * (b - a).y).abs() / 2.0
+                })
+                .sum::<f32>(),
+            other => panic!("{other:?}"),
+        };
+        let map = Rect::from_min_max(Pos2::new(300.0, 100.0), Pos2::new(900.0, 700.0));
+        assert_eq!(area(&background(map, None)), 360_000.0);
+        // An image inside the map: the four bands around it, no more and no less.
+        let image = Rect::from_min_max(Pos2::new(350.0, 150.0), Pos2::new(650.0, 550.0));
+        assert_eq!(area(&background(map, Some(image))), 360_000.0 - 120_000.0);
+        // Past an edge: only the part inside the map is left out; off the map, nothing is.
+        let past = Rect::from_min_max(Pos2::new(800.0, 50.0), Pos2::new(1000.0, 300.0));
+        assert_eq!(area(&background(map, Some(past))), 360_000.0 - 20_000.0);
+        let off = Rect::from_min_max(Pos2::new(0.0, 0.0), Pos2::new(200.0, 90.0));
+        assert_eq!(area(&background(map, Some(off))), 360_000.0);
     }
 
     #[test]

@@ -110,10 +110,17 @@ fn hit_points(scan: &Scan, xy: [f64; 2], yaw_rad: f64, lrs: &LrsParams, tf: &Scr
         .collect()
 }
 
+/// Square dots of `size` px, as one mesh of two triangles a dot. A filled rectangle shape
+/// would be feathered: ten triangles a dot, and a window of a scanner's hits is thousands of
+/// them, which a GPU does not notice and a software renderer does (docs/performance.md).
 fn dots(painter: &Painter, points: &[Pos2], colour: Color32, size: f32) {
+    let mut mesh = egui::Mesh::default();
+    mesh.reserve_triangles(points.len() * 2);
+    mesh.reserve_vertices(points.len() * 4);
     for &p in points {
-        painter.rect_filled(Rect::from_center_size(p, vec2(size, size)), 0.0, colour);
+        mesh.add_colored_rect(Rect::from_center_size(p, vec2(size, size)), colour);
     }
+    painter.add(Shape::mesh(mesh));
 }
 
 fn node_colour(node: Option<&NodeInfo>) -> Color32 {

@@ -74,29 +74,36 @@ pub fn shown_weights(method: Method, r: &WindowRecord, indoor: bool) -> [(f64, f
     }
 }
 
-/// At most this many points of a curve are drawn: two per pixel column of a plot 600 px wide.
-const MAX_DRAWN: usize = 1200;
+/// At most this many points of a curve are drawn in a plot `width_px` wide: one every two
+/// pixels, as each four-pixel column's lowest and highest point. A line 1.5 px wide shows
+/// little more, and every point is six triangles, which a software renderer pays for: the
+/// heavy drill's outdoor weights, 600 windows in a plot 348 px wide, were 11 500 triangles a
+/// frame (docs/performance.md).
+fn drawn_limit(width_px: f32) -> usize {
+    const FEWEST: usize = 64;
+    if width_px.is_finite() { ((width_px / 2.0).round() as usize).max(FEWEST) } else { FEWEST }
+}
 
 /// The runs of consecutive points that are drawn as one column when there are more than
-/// [`MAX_DRAWN`]: `(start, end)` index ranges, in order, covering every point.
-fn columns(n: usize) -> impl Iterator<Item = (usize, usize)> {
-    let runs = if n > MAX_DRAWN { MAX_DRAWN / 2 } else { n };
+/// `limit`: `(start, end)` index ranges, in order, covering every point.
+fn columns(n: usize, limit: usize) -> impl Iterator<Item = (usize, usize)> {
+    let runs = if n > limit { (limit / 2).max(1) } else { n };
     // In u64: c · n passes 2³² on wasm32 beyond 7 million points (the engine holds at most
     // 2 million windows today).
     let at = move |c: usize| (c as u64 * n as u64 / runs as u64) as usize;
     (0..runs).map(move |c| (at(c), at(c + 1))).filter(|(a, b)| a < b)
 }
 
-/// A curve as drawn: every point, or, for a longer drill, the lowest and the highest point of
-/// each column in the order they come. The envelope the eye sees is the same, and a frame's
-/// cost stops growing with the drill's length (30 000 windows took 20 ms a frame natively with
-/// every point drawn).
-fn drawn_curve(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    if points.len() <= MAX_DRAWN {
+/// A curve as drawn: every point, or, when there are more than `limit`, the lowest and the
+/// highest point of each column in the order they come. The envelope the eye sees is the same,
+/// and a frame's cost stops growing with the drill's length (30 000 windows took 20 ms a frame
+/// natively with every point drawn).
+fn drawn_curve(points: &[[f64; 2]], limit: usize) -> Vec<[f64; 2]> {
+    if points.len() <= limit {
         return points.to_vec();
     }
-    let mut out = Vec::with_capacity(MAX_DRAWN);
-    for (a, b) in columns(points.len()) {
+    let mut out = Vec::with_capacity(limit);
+    for (a, b) in columns(points.len(), limit) {
         let run = &points[a..b];
         let lowest = (0..run.len()).min_by(|&i, &j| run[i][1].total_cmp(&run[j][1])).unwrap_or(0);
         let highest = (0..run.len()).max_by(|&i, &j| run[i][1].total_cmp(&run[j][1])).unwrap_or(0);
@@ -109,16 +116,15 @@ fn drawn_curve(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     out
 }
 
-/// A band as drawn: every point, or each column's lowest `lo` and highest `hi` from its first
-/// time to its last.
-fn drawn_band(times: &[f64], lo: &[f64], hi: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+/// A band as drawn: every point, or, when there are more than `limit`, each column's lowest
+/// `lo` and highest `hi` from its first time to its last.
+fn drawn_band(times: &[f64], lo: &[f64], hi: &[f64], limit: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let n = times.len().min(lo.len()).min(hi.len());
-    if n <= MAX_DRAWN {
+    if n <= limit {
         return (times[..n].to_vec(), lo[..n].to_vec(), hi[..n].to_vec());
     }
-    let (mut t, mut l, mut h) =
-        (Vec::with_capacity(MAX_DRAWN), Vec::with_capacity(MAX_DRAWN), Vec::with_capacity(MAX_DRAWN));
-    for (a, b) in columns(n) {
+    let (mut t, mut l, mut h) = (Vec::with_capacity(limit), Vec::with_capacity(limit), Vec::with_capacity(limit));
+    for (a, b) in columns(n, limit) {
         let low = lo[a..b].iter().copied().fold(f64::INFINITY, f64::min);
         let high = hi[a..b].iter().copied().fold(f64::NEG_INFINITY, f64::max);
         for time in [times[a], times[b - 1]] {
@@ -165,12 +171,18 @@ struct DrawnWeight {
 }
 
 /// What the weight plot drew last, and from what: (drill generation, method, indoor,
-/// windows). A frame while nothing is ingested draws the same again instead of rebuilding the
+/// windows, points a curve at most). A frame while nothing is ingested draws the same again instead of rebuilding the
 /// series of every window, so scrubbing a long drill costs what a short one does.
-type DrawnWeights = ((u64, Method, bool, usize), std::sync::Arc<Vec<DrawnWeight>>);
+type DrawnWeights = ((u64, Method, bool, usize, usize), std::sync::Arc<Vec<DrawnWeight>>);
 
 /// The curves and bands of one weight plot, from every window's record.
-fn drawn_weights(session: &Session, method: Method, records: &[WindowRecord], indoor: bool) -> Vec<DrawnWeight> {
+fn drawn_weights(
+    session: &Session,
+    method: Method,
+    records: &[WindowRecord],
+    indoor: bool,
+    limit: usize,
+) -> Vec<DrawnWeight> {
     let times: Vec<f64> = session.windows.windows.iter().take(records.len()).map(|w| w.t1_s).collect();
     let entries: &[(&str, usize)] = if indoor { &INDOOR } else { &OUTDOOR };
     let series: Vec<[(f64, f64); 5]> = records.iter().map(|r| shown_weights(method, r, indoor)).collect();
@@ -180,12 +192,12 @@ fn drawn_weights(session: &Session, method: Method, records: &[WindowRecord], in
             let band = if method.adaptive() && times.len() > 1 {
                 let lo: Vec<f64> = series.iter().map(|s| s[i].0 - s[i].1).collect();
                 let hi: Vec<f64> = series.iter().map(|s| s[i].0 + s[i].1).collect();
-                drawn_band(&times, &lo, &hi)
+                drawn_band(&times, &lo, &hi, limit)
             } else {
                 Default::default()
             };
             let points: Vec<[f64; 2]> = times.iter().zip(&series).map(|(&t, s)| [t, s[i].0]).collect();
-            DrawnWeight { band, curve: drawn_curve(&points) }
+            DrawnWeight { band, curve: drawn_curve(&points, limit) }
         })
         .collect()
 }
@@ -204,13 +216,14 @@ fn weight_plot(
     let Some(run) = session.run(method) else { return };
     let records = run.engine.records();
     let entries: &[(&str, usize)] = if indoor { &INDOOR } else { &OUTDOOR };
-    let key = (generation, method, indoor, records.len());
+    let limit = drawn_limit(ui.available_width());
+    let key = (generation, method, indoor, records.len(), limit);
     let cache_id = egui::Id::unique(("drawn weights", id));
     let cached = ui.ctx().data(|d| d.get_temp::<DrawnWeights>(cache_id)).filter(|(k, _)| *k == key).map(|(_, d)| d);
     let drawn = match cached {
         Some(d) => d,
         None => {
-            let d = std::sync::Arc::new(drawn_weights(session, method, records, indoor));
+            let d = std::sync::Arc::new(drawn_weights(session, method, records, indoor, limit));
             ui.ctx().data_mut(|m| m.insert_temp::<DrawnWeights>(cache_id, (key, d.clone())));
             d
         }
@@ -318,6 +331,7 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
     let now = session.window(k).map_or(0.0, |w| w.t1_s);
     let baseline = session.baseline_crr();
     let (t0, t1) = drill_span(session);
+    let limit = drawn_limit(ui.available_width());
     let response = Plot::new("scores")
         .height(170.0)
         .include_x(t0)
@@ -337,7 +351,8 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
                 let colour = method_colour(m);
                 let crr: Vec<[f64; 2]> = run.scores.iter().map(|s| [s.t_s, s.crr]).collect();
                 let path: Vec<[f64; 2]> = run.scores.iter().map(|s| [s.t_s, s.path_rate]).collect();
-                let (crr, path) = (PlotPoints::from(drawn_curve(&crr)), PlotPoints::from(drawn_curve(&path)));
+                let (crr, path) =
+                    (PlotPoints::from(drawn_curve(&crr, limit)), PlotPoints::from(drawn_curve(&path, limit)));
                 pui.line(Line::new(format!("{m} CRR"), crr).color(colour).width(2.0));
                 pui.line(
                     Line::new(format!("{m} paths"), path).color(colour).width(1.5).style(LineStyle::dashed_loose()),
@@ -405,27 +420,33 @@ mod tests {
         let ctx = egui::Context::default();
         step(&mut s, 5);
         let first = draw(&ctx, &s, 1);
-        assert_eq!(first.0, (1, Method::Adaptive, false, 5));
+        let of = |key: (u64, Method, bool, usize, usize)| (key.0, key.1, key.2, key.3);
+        assert_eq!(of(first.0), (1, Method::Adaptive, false, 5));
         assert_eq!(first.1[0].curve.len(), 5);
         assert!(std::sync::Arc::ptr_eq(&first.1, &draw(&ctx, &s, 1).1));
         step(&mut s, 5);
         assert_eq!(draw(&ctx, &s, 1).1[0].curve.len(), 10);
         let again = draw(&ctx, &s, 2);
-        assert_eq!(again.0, (2, Method::Adaptive, false, 10));
+        assert_eq!(of(again.0), (2, Method::Adaptive, false, 10));
         assert!(!std::sync::Arc::ptr_eq(&first.1, &again.1));
     }
 
     #[test]
     fn long_curves_are_drawn_by_their_envelope() {
+        // A plot 2400 px wide draws 1200 points a curve; a narrow one or none still 64.
+        const MAX_DRAWN: usize = 1200;
+        assert_eq!(drawn_limit(2400.0), MAX_DRAWN);
+        assert_eq!((drawn_limit(347.6), drawn_limit(12.0), drawn_limit(f32::NAN)), (174, 64, 64));
+        let limit = MAX_DRAWN;
         // Short curves are drawn as they are.
         let short: Vec<[f64; 2]> = (0..MAX_DRAWN).map(|k| [k as f64, (k % 7) as f64]).collect();
-        assert_eq!(drawn_curve(&short), short);
+        assert_eq!(drawn_curve(&short, limit), short);
         // 30 001 windows: at most MAX_DRAWN points, in time order, every column's lowest and
         // highest kept, so the extremes of the whole curve are there.
         let n = 30_001;
         let y = |k: usize| ((k * 7919) % 1000) as f64 / 1000.0 + if k == 12_345 { 5.0 } else { 0.0 };
         let long: Vec<[f64; 2]> = (0..n).map(|k| [k as f64 * 0.5, y(k)]).collect();
-        let drawn = drawn_curve(&long);
+        let drawn = drawn_curve(&long, limit);
         assert!(drawn.len() <= MAX_DRAWN && drawn.len() > MAX_DRAWN / 2, "{}", drawn.len());
         assert!(drawn.windows(2).all(|w| w[0][0] < w[1][0]));
         assert!(drawn.iter().all(|p| long.contains(p)));
@@ -433,7 +454,7 @@ mod tests {
         let lowest = long.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
         assert!(drawn.iter().any(|p| p[1] == lowest));
         let mut covered = 0;
-        for (a, b) in columns(n) {
+        for (a, b) in columns(n, limit) {
             assert_eq!(a, covered);
             covered = b;
             let run = &long[a..b];
@@ -445,7 +466,7 @@ mod tests {
         let times: Vec<f64> = long.iter().map(|p| p[0]).collect();
         let lo: Vec<f64> = long.iter().map(|p| p[1] - 0.1).collect();
         let hi: Vec<f64> = long.iter().map(|p| p[1] + 0.1).collect();
-        let (t, l, h) = drawn_band(&times, &lo, &hi);
+        let (t, l, h) = drawn_band(&times, &lo, &hi, limit);
         assert_eq!((t.len(), l.len(), h.len()), (MAX_DRAWN, MAX_DRAWN, MAX_DRAWN));
         assert_eq!((t[0], t[MAX_DRAWN - 1]), (times[0], times[n - 1]));
         assert!(h.contains(&hi[12_345]));

@@ -661,6 +661,11 @@ impl eframe::App for ViewerApp {
         self.show_ui(ui);
     }
 
+    /// The panels' colour: they are drawn without a fill of their own (`layout::panel_frame`).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         let mut s = self.settings.clone();
         s.playback = self.time.playback();
