@@ -8,7 +8,7 @@ use crate::drill::{NodeInfo, Scan};
 use crate::engine::likelihood::{Beam, LrsParams};
 use crate::engine::raster::clip_to_box;
 use crate::engine::{Placement, Window};
-use egui::{Color32, Painter, Pos2, Rect, Shape, Stroke, StrokeKind, vec2};
+use egui::{Color32, Painter, Pos2, Rect, Shape, Stroke, vec2};
 use serde::{Deserialize, Serialize};
 
 pub const LRS_NODE: Color32 = Color32::from_rgb(240, 120, 0);
@@ -110,15 +110,20 @@ fn hit_points(scan: &Scan, xy: [f64; 2], yaw_rad: f64, lrs: &LrsParams, tf: &Scr
         .collect()
 }
 
-/// Square dots of `size` px, as one mesh of two triangles a dot. A filled rectangle shape
-/// would be feathered: ten triangles a dot, and a window of a scanner's hits is thousands of
-/// them, which a GPU does not notice and a software renderer does (docs/performance.md).
+/// Square dots of `size` px, as one mesh of two triangles a dot; a dot within half a dot of
+/// the last one drawn is left out, as it would be drawn over it. A filled rectangle shape
+/// would be feathered, ten triangles a dot, and a window's scans are thousands of hits
+/// (neighbouring beams a fraction of a pixel apart on a whole-site view), which a GPU does not
+/// notice and a software renderer does (docs/performance.md).
 fn dots(painter: &Painter, points: &[Pos2], colour: Color32, size: f32) {
     let mut mesh = egui::Mesh::default();
-    mesh.reserve_triangles(points.len() * 2);
-    mesh.reserve_vertices(points.len() * 4);
+    let mut last: Option<Pos2> = None;
     for &p in points {
+        if last.is_some_and(|l| (p - l).abs().max_elem() < size / 2.0) {
+            continue;
+        }
         mesh.add_colored_rect(Rect::from_center_size(p, vec2(size, size)), colour);
+        last = Some(p);
     }
     painter.add(Shape::mesh(mesh));
 }
@@ -199,13 +204,16 @@ pub fn draw_overlays(painter: &Painter, tf: &ScreenFromWorld, data: &OverlayData
                 continue;
             }
             let fill = if pos.indoor { Color32::WHITE } else { colour };
+            // A marker is its outline's colour with its fill over it, filled shapes only: two
+            // triangles a disc (egui's pre-drawn discs) and ten a square, where a stroked
+            // outline is a hundred or more. A scanner's square of 11 px has its 2.5 px edge
+            // about its side; a disc of 5.5 px radius has it outside.
             if info.is_some_and(|n| n.lrs) {
-                let r = Rect::from_center_size(at, vec2(11.0, 11.0));
-                painter.rect_filled(r, 1.0, fill);
-                painter.rect_stroke(r, 1.0, Stroke::new(2.5, colour), StrokeKind::Middle);
+                painter.rect_filled(Rect::from_center_size(at, vec2(13.5, 13.5)), 0.0, colour);
+                painter.rect_filled(Rect::from_center_size(at, vec2(8.5, 8.5)), 0.0, fill);
             } else {
+                painter.circle_filled(at, 8.0, colour);
                 painter.circle_filled(at, 5.5, fill);
-                painter.circle_stroke(at, 5.5, Stroke::new(2.5, colour));
             }
             if settings.labels
                 && let Some(n) = info

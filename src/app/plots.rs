@@ -74,14 +74,14 @@ pub fn shown_weights(method: Method, r: &WindowRecord, indoor: bool) -> [(f64, f
     }
 }
 
-/// At most this many points of a curve are drawn in a plot `width_px` wide: one every two
-/// pixels, as each four-pixel column's lowest and highest point. A line 1.5 px wide shows
+/// At most this many points of a curve are drawn in a plot `width_px` wide: one every three
+/// pixels, as each six-pixel column's lowest and highest point. A line 1.5 px wide shows
 /// little more, and every point is six triangles, which a software renderer pays for: the
 /// heavy drill's outdoor weights, 600 windows in a plot 348 px wide, were 11 500 triangles a
-/// frame (docs/performance.md).
+/// frame with every point (docs/performance.md).
 fn drawn_limit(width_px: f32) -> usize {
     const FEWEST: usize = 64;
-    if width_px.is_finite() { ((width_px / 2.0).round() as usize).max(FEWEST) } else { FEWEST }
+    if width_px.is_finite() { ((width_px / 3.0).round() as usize).max(FEWEST) } else { FEWEST }
 }
 
 /// The runs of consecutive points that are drawn as one column when there are more than
@@ -433,10 +433,10 @@ mod tests {
 
     #[test]
     fn long_curves_are_drawn_by_their_envelope() {
-        // A plot 2400 px wide draws 1200 points a curve; a narrow one or none still 64.
+        // A plot 3600 px wide draws 1200 points a curve; a narrow one or none still 64.
         const MAX_DRAWN: usize = 1200;
-        assert_eq!(drawn_limit(2400.0), MAX_DRAWN);
-        assert_eq!((drawn_limit(347.6), drawn_limit(12.0), drawn_limit(f32::NAN)), (174, 64, 64));
+        assert_eq!(drawn_limit(3600.0), MAX_DRAWN);
+        assert_eq!((drawn_limit(348.0), drawn_limit(12.0), drawn_limit(f32::NAN)), (116, 64, 64));
         let limit = MAX_DRAWN;
         // Short curves are drawn as they are.
         let short: Vec<[f64; 2]> = (0..MAX_DRAWN).map(|k| [k as f64, (k % 7) as f64]).collect();

@@ -14,17 +14,36 @@ use crate::engine::{Method, Snapshot};
 use crate::formats::{self, Limits};
 use web_time::{Duration, Instant};
 
-/// Ingest work per frame: at 8 ms of engine time a 60 Hz display keeps its frame rate.
+/// The most fusing takes of a frame that is quick anyway: half a 60 Hz frame.
 pub const FRAME_BUDGET: Duration = Duration::from_millis(8);
 
-/// When frames are slow anyway (a software renderer, a busy machine), fusing may take up to a
-/// sixth of a frame, but never more than this; at 30 fps and faster it keeps to 8 ms.
+/// The least: the step that is always taken (one node's scans of a window) and no more.
+const LEAST_BUDGET: Duration = Duration::from_millis(1);
+
+/// While it ingests the viewer keeps 30 frames a second where the rest of its frame allows.
+const KEPT_FRAME_S: f32 = 1.0 / 30.0;
+
+/// When the rest of a frame alone is slower than this (a software renderer on a weak
+/// machine), fusing less would not bring 30 fps back: fusing takes a sixth of the frame (11 ms
+/// or more), at most this.
+const SLOW_FRAME_S: f32 = 1.0 / 15.0;
 const SLOW_FRAME_BUDGET: Duration = Duration::from_millis(30);
 
-/// The time fusing may take in a frame of `frame_s` seconds.
-pub fn ingest_budget(frame_s: f32) -> Duration {
-    let sixth_us = if frame_s.is_finite() { (frame_s.clamp(0.0, 4.0) * (1e6 / 6.0)) as u64 } else { 0 };
-    Duration::from_micros(sixth_us).clamp(FRAME_BUDGET, SLOW_FRAME_BUDGET)
+/// The time fusing may take in a frame, from the recent frames' length `frame_s` and the part
+/// of it that fusing took, `fusing_s` (both smoothed). Fusing gets what the rest of a frame
+/// leaves of a thirtieth of a second, between 1 and 8 ms. A frame's parts add up where the
+/// display waits for its drawing: a browser drawing in software (headless Chromium here)
+/// starts the next frame once the last is drawn, so every millisecond fusing takes is a
+/// millisecond more a frame (docs/performance.md).
+pub fn ingest_budget(frame_s: f32, fusing_s: f32) -> Duration {
+    if !(frame_s.is_finite() && fusing_s.is_finite()) || frame_s <= 0.0 {
+        return FRAME_BUDGET;
+    }
+    let rest = (frame_s - fusing_s).max(0.0);
+    if rest >= SLOW_FRAME_S {
+        return Duration::from_secs_f32(frame_s.min(4.0) / 6.0).min(SLOW_FRAME_BUDGET);
+    }
+    Duration::from_secs_f32((KEPT_FRAME_S - rest).max(0.0)).clamp(LEAST_BUDGET, FRAME_BUDGET)
 }
 
 /// While the view follows a drill that is still being ingested, the map is refreshed at most
@@ -335,7 +354,8 @@ impl ViewerApp {
 
     /// The time the engine's work and a new drill's reading may take together in this frame.
     fn frame_budget(&self) -> Duration {
-        ingest_budget(if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 })
+        let frame_s = if self.frame.fps > 0.0 { 1.0 / self.frame.fps } else { 0.0 };
+        ingest_budget(frame_s, self.frame.ingest_ms / 1e3)
     }
 
     /// Reads the files of a new drill for this frame's share of time (at least one slice).
@@ -528,6 +548,13 @@ impl ViewerApp {
             s.spacing.slider_rail_height = 8.0;
             // A panel's edge takes a finger 24 px wide to resize it (egui's 6 px is a mouse's).
             s.interaction.resize_grab_radius_side = 12.0;
+            // Corners rounded by 5 px, not 6: egui draws an arc of up to 5 px with 5 points
+            // and a larger one with 9, so a button is 58 triangles instead of 106, which a
+            // browser drawing in software pays for every frame (docs/performance.md).
+            let w = &mut s.visuals.widgets;
+            for state in [&mut w.noninteractive, &mut w.inactive, &mut w.hovered, &mut w.active, &mut w.open] {
+                state.corner_radius = state.corner_radius.at_most(4);
+            }
         });
     }
 
@@ -683,13 +710,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_ingest_budget_grows_only_for_slow_frames() {
-        // 60 Hz and 30 Hz displays: 8 ms; a 150 ms frame: 25 ms; a 200 ms software-rendered
-        // frame: 30 ms (not 33).
-        assert_eq!(ingest_budget(1.0 / 60.0), FRAME_BUDGET);
-        assert_eq!(ingest_budget(1.0 / 30.0), FRAME_BUDGET);
-        assert_eq!(ingest_budget(0.15), Duration::from_millis(25));
-        assert_eq!(ingest_budget(0.2), SLOW_FRAME_BUDGET);
-        assert_eq!(ingest_budget(f32::NAN), FRAME_BUDGET);
+    fn fusing_gets_what_the_rest_of_a_frame_leaves() {
+        let ms = |ms: f32| ms / 1e3;
+        let close = |d: Duration, ms: f64| (d.as_secs_f64() * 1e3 - ms).abs() < 0.01;
+        // A 60 Hz display with 8 ms of fusing, a 30 Hz one with as much: 8 ms (at most).
+        assert_eq!(ingest_budget(1.0 / 60.0, ms(8.0)), FRAME_BUDGET);
+        assert_eq!(ingest_budget(1.0 / 30.0, ms(8.0)), FRAME_BUDGET);
+        // Frames of 30 ms without fusing: 3.3 ms are left; of 33 ms or more, the least.
+        assert!(close(ingest_budget(ms(36.0), ms(6.0)), 1000.0 / 30.0 - 30.0));
+        assert_eq!(ingest_budget(ms(40.0), ms(7.0)), LEAST_BUDGET);
+        assert_eq!(ingest_budget(ms(66.0), ms(2.0)), LEAST_BUDGET);
+        // The rest alone slower than 15 fps: a sixth of the frame, at most 30 ms.
+        assert!(close(ingest_budget(ms(75.0), ms(1.0)), 12.5));
+        assert!(close(ingest_budget(0.15, ms(20.0)), 25.0));
+        assert_eq!(ingest_budget(0.2, ms(30.0)), SLOW_FRAME_BUDGET);
+        // No frames yet, or nothing measurable.
+        assert_eq!(ingest_budget(0.0, 0.0), FRAME_BUDGET);
+        assert_eq!(ingest_budget(f32::NAN, 0.0), FRAME_BUDGET);
     }
 }
