@@ -230,7 +230,11 @@ fn weight_plot(
     };
     let now = session.window(k).map_or(0.0, |w| w.t1_s);
     let (t0, t1) = drill_span(session);
+    // No background of its own: the plot is drawn on the panel's colour, whose pixels cost
+    // nothing (the clear's), where a filled background is 5 % of a screen more a frame for a
+    // software renderer (docs/performance.md).
     let response = Plot::new(id)
+        .show_background(false)
         .height(150.0)
         .include_x(t0)
         .include_x(t1)
@@ -332,7 +336,9 @@ pub fn scores_ui(ui: &mut egui::Ui, session: &Session, k: usize, commands: &mut 
     let baseline = session.baseline_crr();
     let (t0, t1) = drill_span(session);
     let limit = drawn_limit(ui.available_width());
+    // No background of its own, as the weight plots.
     let response = Plot::new("scores")
+        .show_background(false)
         .height(170.0)
         .include_x(t0)
         .include_x(t1)
