@@ -203,7 +203,14 @@ fn progress_ui(app: &ViewerApp, ui: &mut egui::Ui, commands: &mut Vec<Command>) 
         return;
     };
     ui.horizontal(|ui| {
-        let bar = egui::ProgressBar::new(fraction).text(text).desired_width((ui.available_width() - 120.0).max(120.0));
+        // 22 px tall with corners of 4 px, not a touch target's 40 px rounded into a pill: the
+        // bar is redrawn every frame of a long ingest, and a software renderer pays for its
+        // pixels and its arcs' triangles (docs/performance.md).
+        let bar = egui::ProgressBar::new(fraction)
+            .text(text)
+            .desired_width((ui.available_width() - 120.0).max(120.0))
+            .desired_height(22.0)
+            .corner_radius(4);
         ui.add(bar);
         // A read the browser never finishes would hold every later file behind it.
         if app.intake.waiting()
