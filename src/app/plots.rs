@@ -171,8 +171,9 @@ struct DrawnWeight {
 }
 
 /// What the weight plot drew last, and from what: (drill generation, method, indoor,
-/// windows, points a curve at most). A frame while nothing is ingested draws the same again instead of rebuilding the
-/// series of every window, so scrubbing a long drill costs what a short one does.
+/// windows, points a curve at most). A frame while nothing is ingested draws the same again
+/// instead of rebuilding the series of every window, so scrubbing a long drill costs what a
+/// short one does.
 type DrawnWeights = ((u64, Method, bool, usize, usize), std::sync::Arc<Vec<DrawnWeight>>);
 
 /// The curves and bands of one weight plot, from every window's record.

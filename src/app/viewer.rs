@@ -548,9 +548,10 @@ impl ViewerApp {
             s.spacing.slider_rail_height = 8.0;
             // A panel's edge takes a finger 24 px wide to resize it (egui's 6 px is a mouse's).
             s.interaction.resize_grab_radius_side = 12.0;
-            // Corners rounded by 5 px, not 6: egui draws an arc of up to 5 px with 5 points
-            // and a larger one with 9, so a button is 58 triangles instead of 106, which a
-            // browser drawing in software pays for every frame (docs/performance.md).
+            // Corners rounded by 4 px, not egui's 6: egui draws an arc whose radius, after
+            // feathering, is up to 4.5 px with 5 points and a larger one with 9 (so 5 px is no
+            // better than 6), and a button is 58 triangles instead of 106, which a browser
+            // drawing in software pays for every frame (docs/performance.md).
             let w = &mut s.visuals.widgets;
             for state in [&mut w.noninteractive, &mut w.inactive, &mut w.hovered, &mut w.active, &mut w.open] {
                 state.corner_radius = state.corner_radius.at_most(4);
