@@ -120,6 +120,7 @@ async fn heavy_is_read_and_ingested_while_drawing() {
         sleep_ms(20).await;
     }
     let reading = clock.take();
+    let drawn_before = runner.app_mut::<ViewerApp>().unwrap().frame_stats().frames;
     let mut stats = Vec::new();
     loop {
         let busy = {
@@ -134,6 +135,7 @@ async fn heavy_is_read_and_ingested_while_drawing() {
         sleep_ms(50).await;
     }
     let ingesting = clock.take();
+    let drawn = runner.app_mut::<ViewerApp>().unwrap().frame_stats().frames - drawn_before;
     clock.stop().await;
 
     let size = (canvas.width(), canvas.height(), window().device_pixel_ratio());
@@ -141,6 +143,9 @@ async fn heavy_is_read_and_ingested_while_drawing() {
     report("idle", &idle);
     report(&format!("reading the heavy drill's bundle ({bytes} bytes)"), &reading);
     report(&format!("ingesting heavy ({scans} scans)"), &ingesting);
+    // The browser's frames are the viewer's only while it asks for every one: a viewer that
+    // skipped frames would leave the browser's frame rate high and its own low.
+    console_log!("viewer ingesting heavy: the viewer drew {drawn} frames of the browser's {}", ingesting.len());
     let ingest_ms: Vec<f64> = stats.iter().map(|s| s.ingest_ms as f64).collect();
     let ui_ms: Vec<f64> = stats.iter().map(|s| s.ui_ms as f64).collect();
     console_log!(

@@ -62,6 +62,11 @@ pub struct OverlayData<'a> {
     pub max_step_m: f64,
 }
 
+/// A trail's points are at least this far apart on screen, but for its last: a 2 px line
+/// shows little of a shorter step, and every point is six triangles (feathered), which a
+/// software renderer pays for (docs/performance.md).
+const TRAIL_STEP_PX: f32 = 3.0;
+
 /// A not-heard link is dashed: 6 px on, 4 px off.
 const DASH_PX: f32 = 6.0;
 const GAP_PX: f32 = 4.0;
@@ -156,10 +161,15 @@ pub fn draw_overlays(painter: &Painter, tf: &ScreenFromWorld, data: &OverlayData
             let colour = node_colour(data.nodes.get(node)).gamma_multiply(0.6);
             let mut run: Vec<Pos2> = Vec::new();
             let mut last: Option<[f64; 2]> = None;
-            for w in data.windows.get(first..=data.k).unwrap_or_default() {
+            let shown = data.windows.get(first..=data.k).unwrap_or_default();
+            for (i, w) in shown.iter().enumerate() {
                 match w.positions.get(node).copied().flatten() {
                     Some(p) if last.is_none_or(|l| (p.xy[0] - l[0]).hypot(p.xy[1] - l[1]) <= data.max_step_m) => {
-                        run.push(tf.pos(p.xy));
+                        let at = tf.pos(p.xy);
+                        // The shown window's point always: the trail ends at the marker.
+                        if i + 1 == shown.len() || run.last().is_none_or(|l| l.distance(at) >= TRAIL_STEP_PX) {
+                            run.push(at);
+                        }
                         last = Some(p.xy);
                     }
                     other => {
@@ -204,16 +214,17 @@ pub fn draw_overlays(painter: &Painter, tf: &ScreenFromWorld, data: &OverlayData
                 continue;
             }
             let fill = if pos.indoor { Color32::WHITE } else { colour };
-            // A marker is its outline's colour with its fill over it, filled shapes only: two
-            // triangles a disc (egui's pre-drawn discs) and ten a square, where a stroked
-            // outline is a hundred or more. A scanner's square of 11 px has its 2.5 px edge
-            // about its side; a disc of 5.5 px radius has it outside.
+            // A marker is its outline's colour with its fill over it, filled shapes only: ten
+            // triangles a square and two a disc, where a stroked outline is a hundred or more.
+            // Two only for a disc egui takes from its pre-drawn ones (radius up to 8 px, used
+            // for a disc of up to 8 / 2^¼ = 6.7 px): a disc of 8 px was about a hundred. A
+            // scanner's square and a disc are both 13 px across with a 2.5 px edge.
             if info.is_some_and(|n| n.lrs) {
                 painter.rect_filled(Rect::from_center_size(at, vec2(13.5, 13.5)), 0.0, colour);
                 painter.rect_filled(Rect::from_center_size(at, vec2(8.5, 8.5)), 0.0, fill);
             } else {
-                painter.circle_filled(at, 8.0, colour);
-                painter.circle_filled(at, 5.5, fill);
+                painter.circle_filled(at, 6.5, colour);
+                painter.circle_filled(at, 4.0, fill);
             }
             if settings.labels
                 && let Some(n) = info

@@ -94,44 +94,48 @@ fn columns(n: usize, limit: usize) -> impl Iterator<Item = (usize, usize)> {
     (0..runs).map(move |c| (at(c), at(c + 1))).filter(|(a, b)| a < b)
 }
 
-/// A curve as drawn: every point, or, when there are more than `limit`, the lowest and the
-/// highest point of each column in the order they come. The envelope the eye sees is the same,
-/// and a frame's cost stops growing with the drill's length (30 000 windows took 20 ms a frame
-/// natively with every point drawn).
+/// A curve as drawn: every point, or, when there are more than `limit`, its first point and
+/// then each column's lowest and highest point, both at the column's last time. The envelope
+/// the eye sees is the same, and a frame's cost stops growing with the drill's length (30 000
+/// windows took 20 ms a frame natively with every point drawn). egui_plot draws a solid line's
+/// points less than a pixel apart as one point of a band from the lowest to the highest, so a
+/// column is one point of the line (six triangles, feathered), where its lowest and highest at
+/// their own times were two.
 fn drawn_curve(points: &[[f64; 2]], limit: usize) -> Vec<[f64; 2]> {
     if points.len() <= limit {
         return points.to_vec();
     }
-    let mut out = Vec::with_capacity(limit);
+    let mut out = Vec::with_capacity(limit + 1);
+    out.extend(points.first().copied());
     for (a, b) in columns(points.len(), limit) {
         let run = &points[a..b];
-        let lowest = (0..run.len()).min_by(|&i, &j| run[i][1].total_cmp(&run[j][1])).unwrap_or(0);
-        let highest = (0..run.len()).max_by(|&i, &j| run[i][1].total_cmp(&run[j][1])).unwrap_or(0);
-        let (first, second) = (lowest.min(highest), lowest.max(highest));
-        out.push(run[first]);
-        if second != first {
-            out.push(run[second]);
+        let t = run[run.len() - 1][0];
+        let lowest = run.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+        let highest = run.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+        if lowest > highest {
+            continue; // every point NaN: nothing to draw
+        }
+        out.push([t, lowest]);
+        if highest != lowest {
+            out.push([t, highest]);
         }
     }
     out
 }
 
-/// A band as drawn: every point, or, when there are more than `limit`, each column's lowest
-/// `lo` and highest `hi` from its first time to its last.
+/// A band as drawn: every point, or, when there are more than `limit`, its first point and
+/// then each column's lowest `lo` and highest `hi` at the column's last time, as the curves
+/// ([`drawn_curve`]): two triangles a column.
 fn drawn_band(times: &[f64], lo: &[f64], hi: &[f64], limit: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let n = times.len().min(lo.len()).min(hi.len());
     if n <= limit {
         return (times[..n].to_vec(), lo[..n].to_vec(), hi[..n].to_vec());
     }
-    let (mut t, mut l, mut h) = (Vec::with_capacity(limit), Vec::with_capacity(limit), Vec::with_capacity(limit));
+    let (mut t, mut l, mut h) = (vec![times[0]], vec![lo[0]], vec![hi[0]]);
     for (a, b) in columns(n, limit) {
-        let low = lo[a..b].iter().copied().fold(f64::INFINITY, f64::min);
-        let high = hi[a..b].iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        for time in [times[a], times[b - 1]] {
-            t.push(time);
-            l.push(low);
-            h.push(high);
-        }
+        t.push(times[b - 1]);
+        l.push(lo[a..b].iter().copied().fold(f64::INFINITY, f64::min));
+        h.push(hi[a..b].iter().copied().fold(f64::NEG_INFINITY, f64::max));
     }
     (t, l, h)
 }
@@ -448,16 +452,18 @@ mod tests {
         // Short curves are drawn as they are.
         let short: Vec<[f64; 2]> = (0..MAX_DRAWN).map(|k| [k as f64, (k % 7) as f64]).collect();
         assert_eq!(drawn_curve(&short, limit), short);
-        // 30 001 windows: at most MAX_DRAWN points, in time order, every column's lowest and
-        // highest kept, so the extremes of the whole curve are there.
+        // 30 001 windows: at most MAX_DRAWN points and the first, in time order, every
+        // column's lowest and highest kept at its last time, so the extremes of the whole
+        // curve are there.
         let n = 30_001;
         let y = |k: usize| ((k * 7919) % 1000) as f64 / 1000.0 + if k == 12_345 { 5.0 } else { 0.0 };
         let long: Vec<[f64; 2]> = (0..n).map(|k| [k as f64 * 0.5, y(k)]).collect();
         let drawn = drawn_curve(&long, limit);
-        assert!(drawn.len() <= MAX_DRAWN && drawn.len() > MAX_DRAWN / 2, "{}", drawn.len());
-        assert!(drawn.windows(2).all(|w| w[0][0] < w[1][0]));
-        assert!(drawn.iter().all(|p| long.contains(p)));
-        assert!(drawn.contains(&long[12_345]));
+        assert!(drawn.len() <= MAX_DRAWN + 1 && drawn.len() > MAX_DRAWN / 2, "{}", drawn.len());
+        assert_eq!(drawn[0], long[0]);
+        assert!(drawn.windows(2).all(|w| w[0][0] <= w[1][0]));
+        assert!(drawn.iter().all(|p| long.iter().any(|q| q[0] == p[0]) && long.iter().any(|q| q[1] == p[1])));
+        assert!(drawn.iter().any(|p| p[1] == long[12_345][1]));
         let lowest = long.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
         assert!(drawn.iter().any(|p| p[1] == lowest));
         let mut covered = 0;
@@ -465,17 +471,28 @@ mod tests {
             assert_eq!(a, covered);
             covered = b;
             let run = &long[a..b];
+            let t = run[run.len() - 1][0];
             let max = run.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
-            assert!(drawn.iter().any(|p| p[1] == max && p[0] >= run[0][0] && p[0] <= run[run.len() - 1][0]));
+            let min = run.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+            assert!(drawn.contains(&[t, max]) && drawn.contains(&[t, min]), "column {a}..{b}");
         }
         assert_eq!(covered, n);
-        // The band: from each column's first time to its last, its lowest lo and highest hi.
+        assert_eq!(drawn[drawn.len() - 1][0], long[n - 1][0]);
+        // A column of NaN draws nothing; the others are drawn.
+        let mut gap = long.clone();
+        for p in &mut gap[..100] {
+            p[1] = f64::NAN;
+        }
+        assert!(drawn_curve(&gap, limit).iter().skip(1).all(|p| p[1].is_finite()));
+        // The band: each column's lowest lo and highest hi at its last time.
         let times: Vec<f64> = long.iter().map(|p| p[0]).collect();
         let lo: Vec<f64> = long.iter().map(|p| p[1] - 0.1).collect();
         let hi: Vec<f64> = long.iter().map(|p| p[1] + 0.1).collect();
         let (t, l, h) = drawn_band(&times, &lo, &hi, limit);
-        assert_eq!((t.len(), l.len(), h.len()), (MAX_DRAWN, MAX_DRAWN, MAX_DRAWN));
-        assert_eq!((t[0], t[MAX_DRAWN - 1]), (times[0], times[n - 1]));
+        let columns_drawn = MAX_DRAWN / 2 + 1;
+        assert_eq!((t.len(), l.len(), h.len()), (columns_drawn, columns_drawn, columns_drawn));
+        assert_eq!((t[0], t[columns_drawn - 1]), (times[0], times[n - 1]));
+        assert!(t.windows(2).all(|w| w[0] < w[1]));
         assert!(h.contains(&hi[12_345]));
         assert!(l.contains(&lo.iter().copied().fold(f64::INFINITY, f64::min)));
     }

@@ -60,6 +60,8 @@ struct Queued {
 /// The rate of frames, smoothed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameStats {
+    /// Frames the viewer has drawn since it started.
+    pub frames: u64,
     pub fps: f32,
     /// Windows ingested in the last frame.
     pub ingested: usize,
@@ -564,6 +566,7 @@ impl ViewerApp {
         let ctx = ui.ctx().clone();
         self.touch_style(&ctx);
         let dt = ctx.input(|i| i.unstable_dt).clamp(1e-4, 1.0);
+        self.frame.frames += 1;
         self.frame.fps = if self.frame.fps == 0.0 { 1.0 / dt } else { 0.9 * self.frame.fps + 0.1 / dt };
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
         self.intake.take_dropped(&ctx, dropped);
