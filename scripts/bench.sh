@@ -10,6 +10,11 @@
 #   scripts/bench.sh ratio [N]  # the standard drill natively, in headless Chromium and natively
 #                               # again, N times (default 5), and each pair's wasm ÷ native per
 #                               # method (native: the mean of the two tables around the browser)
+#   scripts/bench.sh viewer [N] [WASM...]
+#                               # tests/browser_viewer.rs N times (default 3), with the CPU that
+#                               # headless Chromium's GPU process and pages take a frame while the
+#                               # viewer ingests (Linux /proc); given builds of that test (.wasm
+#                               # files, as cargo test --no-run names them), runs them in turn
 #
 # Timings are wall-clock: run it on a quiet machine, and compare medians. This machine's speed
 # changes within minutes, so the wasm ratio is taken from runs side by side (ratio), not from a
@@ -62,6 +67,43 @@ if [[ "$what" == ratio ]]; then
             fi
             awk -v i="$i" -v at="$at" -v m="$method" -v a="$before" -v c="$after" -v w="$ws" \
                 'BEGIN { n = (a + c) / 2; printf "| %s | %s | %s | %.3f (%.3f, %.3f) | %.3f | %.2f |\n", i, at, m, n, a, c, w, w / n }'
+        done
+    done
+fi
+
+if [[ "$what" == viewer ]]; then
+    runs="${2:-3}"
+    builds=("${@:3}")
+    export WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-900}"
+    if [[ ${#builds[@]} == 0 ]]; then
+        built="$(cargo test --release --target wasm32-unknown-unknown --test browser_viewer --no-run 2>&1)"
+        builds=("$(sed -n 's/.*Executable tests\/browser_viewer.rs (\(.*\.wasm\)).*/\1/p' <<<"$built" | tail -1)")
+        [[ -n "${builds[0]}" ]] || { echo "$built" >&2; exit 1; }
+    fi
+    # The first number of the report line that begins with $2: field OUTPUT PREFIX PATTERN.
+    field() { grep "^$2" <<<"$1" | grep -o "$3" | head -1 | grep -o '[0-9][0-9.]*' | head -1; }
+    printf '\n| run | UTC | build | ingesting fps | ingest s | frames over 33.3 ms | GPU process ms a frame | pages ms a frame |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n'
+    for i in $(seq "$runs"); do
+        for wasm in "${builds[@]}"; do
+            at="$(date -u +%H:%M:%S)"
+            python3 scripts/browser_cpu.py >target/browser-cpu.txt &
+            sampler=$!
+            out="$(wasm-bindgen-test-runner "$wasm" --nocapture 2>&1)" || { kill "$sampler"; echo "$out" >&2; exit 1; }
+            kill -TERM "$sampler"
+            wait "$sampler"
+            ingest="viewer ingesting heavy ("
+            frames="$(field "$out" "$ingest" 'scans): [0-9]* frames')"
+            span="$(grep -o 'from [0-9.]* to [0-9.]* s (Unix time)' <<<"$out" | awk '{ print $2, $4 }')"
+            # The CPU the browser took from the ingest's first frame to its last, a frame.
+            awk -v i="$i" -v at="$at" -v b="$(basename "$wasm")" -v f="$frames" -v span="$span" \
+                -v fps="$(field "$out" "$ingest" '[0-9.]* frames per second')" \
+                -v secs="$(field "$out" "$ingest" 'frames in [0-9.]* s')" \
+                -v over="$(field "$out" "$ingest" '[0-9]* frames over')" \
+                'BEGIN { split(span, t, " ") }
+                 $1 <= t[1] { g0 = $2; r0 = $3 }
+                 $1 <= t[2] { g1 = $2; r1 = $3 }
+                 END { printf "| %s | %s | %s | %s | %s | %s | %.1f | %.1f |\n", i, at, b, fps, secs, over, (g1 - g0) * 1e3 / f, (r1 - r0) * 1e3 / f }' \
+                target/browser-cpu.txt
         done
     done
 fi

@@ -146,6 +146,14 @@ async fn heavy_is_read_and_ingested_while_drawing() {
     // The browser's frames are the viewer's only while it asks for every one: a viewer that
     // skipped frames would leave the browser's frame rate high and its own low.
     console_log!("viewer ingesting heavy: the viewer drew {drawn} frames of the browser's {}", ingesting.len());
+    // For what runs beside the page (scripts/bench.sh viewer reads the browser's CPU time).
+    let origin = window().performance().map_or(f64::NAN, |p| p.time_origin());
+    let (first, last) = (ingesting.first().copied().unwrap_or(f64::NAN), ingesting.last().copied().unwrap_or(f64::NAN));
+    console_log!(
+        "viewer ingesting heavy: from {:.3} to {:.3} s (Unix time)",
+        (origin + first) / 1e3,
+        (origin + last) / 1e3
+    );
     let ingest_ms: Vec<f64> = stats.iter().map(|s| s.ingest_ms as f64).collect();
     let ui_ms: Vec<f64> = stats.iter().map(|s| s.ui_ms as f64).collect();
     console_log!(
