@@ -82,6 +82,7 @@ if [[ "$what" == viewer ]]; then
     fi
     # The first number of the report line that begins with $2: field OUTPUT PREFIX PATTERN.
     field() { grep "^$2" <<<"$1" | grep -o "$3" | head -1 | grep -o '[0-9][0-9.]*' | head -1; }
+    mkdir -p target
     printf '\n| run | UTC | build | ingesting fps | ingest s | frames over 33.3 ms | GPU process ms a frame | pages ms a frame |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n'
     for i in $(seq "$runs"); do
         for wasm in "${builds[@]}"; do

@@ -57,7 +57,7 @@ struct Queued {
     shown: bool,
 }
 
-/// The rate of frames, smoothed.
+/// The viewer's frames: how many, how fast (smoothed), and what the last ones spent.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameStats {
     /// Frames the viewer has drawn since it started.
