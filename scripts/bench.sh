@@ -82,6 +82,7 @@ if [[ "$what" == viewer ]]; then
     fi
     # The first number of the report line that begins with $2: field OUTPUT PREFIX PATTERN.
     field() { grep "^$2" <<<"$1" | grep -o "$3" | head -1 | grep -o '[0-9][0-9.]*' | head -1; }
+    ingest="viewer ingesting heavy ("
     mkdir -p target
     printf '\n| run | UTC | build | ingesting fps | ingest s | frames over 33.3 ms | GPU process ms a frame | pages ms a frame |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n'
     for i in $(seq "$runs"); do
@@ -92,7 +93,6 @@ if [[ "$what" == viewer ]]; then
             out="$(wasm-bindgen-test-runner "$wasm" --nocapture 2>&1)" || { kill "$sampler"; echo "$out" >&2; exit 1; }
             kill -TERM "$sampler"
             wait "$sampler"
-            ingest="viewer ingesting heavy ("
             frames="$(field "$out" "$ingest" 'scans): [0-9]* frames')"
             span="$(grep -o 'from [0-9.]* to [0-9.]* s (Unix time)' <<<"$out" | awk '{ print $2, $4 }')"
             # The CPU the browser took from the ingest's first frame to its last, a frame.
