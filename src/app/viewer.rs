@@ -21,7 +21,11 @@ pub const FRAME_BUDGET: Duration = Duration::from_millis(8);
 const LEAST_BUDGET: Duration = Duration::from_millis(1);
 
 /// While it ingests the viewer keeps 30 frames a second where the rest of its frame allows.
-const KEPT_FRAME_S: f32 = 1.0 / 30.0;
+/// Fusing is paced to frames of a 36th of a second, a fifth of headroom over the 30th: a frame
+/// that misses its 33 ms takes 50 on a 60 Hz display, and paced to the 30th itself the frame
+/// rate hovered around 30 and fell under it in half the runs, paced to the 33rd in the
+/// machine's slow stretches (docs/performance.md, "The viewer's frames without a GPU").
+const AIMED_FRAME_S: f32 = 1.0 / 36.0;
 
 /// When the rest of a frame alone is slower than this (a software renderer on a weak
 /// machine), fusing less would not bring 30 fps back: fusing takes a sixth of the frame (11 ms
@@ -31,7 +35,7 @@ const SLOW_FRAME_BUDGET: Duration = Duration::from_millis(30);
 
 /// The time fusing may take in a frame, from the recent frames' length `frame_s` and the part
 /// of it that fusing took, `fusing_s` (both smoothed). Fusing gets what the rest of a frame
-/// leaves of a thirtieth of a second, between 1 and 8 ms. A frame's parts add up where the
+/// leaves of a 36th of a second, between 1 and 8 ms. A frame's parts add up where the
 /// display waits for its drawing: a browser drawing in software (headless Chromium here)
 /// starts the next frame once the last is drawn, so every millisecond fusing takes is a
 /// millisecond more a frame (docs/performance.md).
@@ -43,7 +47,7 @@ pub fn ingest_budget(frame_s: f32, fusing_s: f32) -> Duration {
     if rest >= SLOW_FRAME_S {
         return Duration::from_secs_f32(frame_s.min(4.0) / 6.0).min(SLOW_FRAME_BUDGET);
     }
-    Duration::from_secs_f32((KEPT_FRAME_S - rest).max(0.0)).clamp(LEAST_BUDGET, FRAME_BUDGET)
+    Duration::from_secs_f32((AIMED_FRAME_S - rest).max(0.0)).clamp(LEAST_BUDGET, FRAME_BUDGET)
 }
 
 /// While the view follows a drill that is still being ingested, the map is refreshed at most
@@ -717,11 +721,13 @@ mod tests {
     fn fusing_gets_what_the_rest_of_a_frame_leaves() {
         let ms = |ms: f32| ms / 1e3;
         let close = |d: Duration, ms: f64| (d.as_secs_f64() * 1e3 - ms).abs() < 0.01;
-        // A 60 Hz display with 8 ms of fusing, a 30 Hz one with as much: 8 ms (at most).
+        // A 60 Hz display with 8 ms of fusing: 8 ms (at most); frames of 33 ms with 10 ms of
+        // fusing: 27.8 ms less the rest's 23.3.
         assert_eq!(ingest_budget(1.0 / 60.0, ms(8.0)), FRAME_BUDGET);
-        assert_eq!(ingest_budget(1.0 / 30.0, ms(8.0)), FRAME_BUDGET);
-        // Frames of 30 ms without fusing: 3.3 ms are left; of 33 ms or more, the least.
-        assert!(close(ingest_budget(ms(36.0), ms(6.0)), 1000.0 / 30.0 - 30.0));
+        assert!(close(ingest_budget(1.0 / 30.0, ms(10.0)), 1000.0 / 36.0 - (1000.0 / 30.0 - 10.0)));
+        // Frames of 26 ms without fusing: 1.8 ms are left; of 27.8 ms or more, the least.
+        assert!(close(ingest_budget(ms(32.0), ms(6.0)), 1000.0 / 36.0 - 26.0));
+        assert_eq!(ingest_budget(ms(34.0), ms(6.0)), LEAST_BUDGET);
         assert_eq!(ingest_budget(ms(40.0), ms(7.0)), LEAST_BUDGET);
         assert_eq!(ingest_budget(ms(66.0), ms(2.0)), LEAST_BUDGET);
         // The rest alone slower than 15 fps: a sixth of the frame, at most 30 ms.
