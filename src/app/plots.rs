@@ -125,7 +125,8 @@ fn drawn_curve(points: &[[f64; 2]], limit: usize) -> Vec<[f64; 2]> {
 
 /// A band as drawn: every point, or, when there are more than `limit`, its first point and
 /// then each column's lowest `lo` and highest `hi` at the column's last time, as the curves
-/// ([`drawn_curve`]): two triangles a column.
+/// ([`drawn_curve`]): two triangles a column. A column whose `lo` or `hi` are all NaN is left
+/// out, as a curve's is.
 fn drawn_band(times: &[f64], lo: &[f64], hi: &[f64], limit: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let n = times.len().min(lo.len()).min(hi.len());
     if n <= limit {
@@ -133,9 +134,15 @@ fn drawn_band(times: &[f64], lo: &[f64], hi: &[f64], limit: usize) -> (Vec<f64>,
     }
     let (mut t, mut l, mut h) = (vec![times[0]], vec![lo[0]], vec![hi[0]]);
     for (a, b) in columns(n, limit) {
+        let lowest = lo[a..b].iter().copied().fold(f64::INFINITY, f64::min);
+        let highest = hi[a..b].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        // (A band's lo is at most its hi where both are numbers.)
+        if lowest > highest {
+            continue;
+        }
         t.push(times[b - 1]);
-        l.push(lo[a..b].iter().copied().fold(f64::INFINITY, f64::min));
-        h.push(hi[a..b].iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        l.push(lowest);
+        h.push(highest);
     }
     (t, l, h)
 }
@@ -495,6 +502,15 @@ mod tests {
         assert!(t.windows(2).all(|w| w[0] < w[1]));
         assert!(h.contains(&hi[12_345]));
         assert!(l.contains(&lo.iter().copied().fold(f64::INFINITY, f64::min)));
+        // A column of NaN leaves the band's columns after it.
+        let (mut lo_gap, mut hi_gap) = (lo.clone(), hi.clone());
+        for k in 100..200 {
+            (lo_gap[k], hi_gap[k]) = (f64::NAN, f64::NAN);
+        }
+        let (t, l, h) = drawn_band(&times, &lo_gap, &hi_gap, limit);
+        assert!(t.len() < columns_drawn && t.len() == l.len() && t.len() == h.len(), "{}", t.len());
+        assert!(l.iter().chain(&h).all(|v| v.is_finite()));
+        assert_eq!(t[t.len() - 1], times[n - 1]);
     }
 
     #[test]
