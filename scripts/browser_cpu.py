@@ -36,7 +36,7 @@ def kind_of(pid):
 
 
 def cpu_ticks(pid):
-    """utime + stime of the process, or None once it is gone."""
+    """(start time, utime + stime) of the process, in clock ticks, or None once it is gone."""
     try:
         with open(f"/proc/{pid}/stat") as f:
             stat = f.read()
@@ -44,11 +44,14 @@ def cpu_ticks(pid):
         return None
     # The command name is in parentheses and may hold spaces: count fields after the last ')'.
     fields = stat[stat.rfind(")") + 2 :].split()
-    return int(fields[11]) + int(fields[12])
+    return int(fields[19]), int(fields[11]) + int(fields[12])
 
 
 def main():
-    last = {}  # pid -> (kind, ticks)
+    # (pid, start time) -> (kind, ticks) of the processes counted: a pid the system gives again
+    # to a later process is another process. One not counted is asked again each sample: a
+    # page forked from Chromium's zygote names itself a renderer only after the fork.
+    last = {}
     stop = []
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.append(True))
@@ -57,12 +60,14 @@ def main():
             if not entry.isdigit():
                 continue
             pid = int(entry)
-            kind = last[pid][0] if pid in last else kind_of(pid)
-            if kind is None:
+            read = cpu_ticks(pid)
+            if read is None:
                 continue
-            ticks = cpu_ticks(pid)
-            if ticks is not None:
-                last[pid] = (kind, ticks)
+            start, ticks = read
+            key = (pid, start)
+            kind = last[key][0] if key in last else kind_of(pid)
+            if kind is not None:
+                last[key] = (kind, ticks)
         totals = {kind: 0 for kind in KINDS.values()}
         for kind, ticks in last.values():
             totals[kind] += ticks
