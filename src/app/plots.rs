@@ -502,7 +502,7 @@ mod tests {
         assert!(t.windows(2).all(|w| w[0] < w[1]));
         assert!(h.contains(&hi[12_345]));
         assert!(l.contains(&lo.iter().copied().fold(f64::INFINITY, f64::min)));
-        // A column of NaN leaves the band's columns after it.
+        // A column all NaN is left out, and the columns around it are drawn.
         let (mut lo_gap, mut hi_gap) = (lo.clone(), hi.clone());
         for k in 100..200 {
             (lo_gap[k], hi_gap[k]) = (f64::NAN, f64::NAN);
