@@ -23,8 +23,9 @@ const LEAST_BUDGET: Duration = Duration::from_millis(1);
 /// While it ingests the viewer keeps 30 frames a second where the rest of its frame allows.
 /// Fusing is paced to frames of a 36th of a second, a fifth of headroom over the 30th: a frame
 /// that misses its 33 ms takes 50 on a 60 Hz display, and paced to the 30th itself the frame
-/// rate hovered around 30 and fell under it in half the runs, paced to the 33rd in the
-/// machine's slow stretches (docs/performance.md, "The viewer's frames without a GPU").
+/// rate hovered around 30 and fell under it in about half the runs. Paced to the 36th, it fell
+/// under only in the machine's slow stretches, by at most 1.1 fps (docs/performance.md, "The
+/// viewer's frames without a GPU").
 const AIMED_FRAME_S: f32 = 1.0 / 36.0;
 
 /// When the rest of a frame alone is slower than this (a software renderer on a weak
