@@ -94,6 +94,14 @@ fn columns(n: usize, limit: usize) -> impl Iterator<Item = (usize, usize)> {
     (0..runs).map(move |c| (at(c), at(c + 1))).filter(|(a, b)| a < b)
 }
 
+/// The lowest of `low` and the highest of `high`, NaN left out; None when either holds nothing
+/// else (a column with nothing to draw).
+fn extremes(low: impl Iterator<Item = f64>, high: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let lowest = low.fold(f64::INFINITY, f64::min);
+    let highest = high.fold(f64::NEG_INFINITY, f64::max);
+    (lowest <= highest).then_some((lowest, highest))
+}
+
 /// A curve as drawn: every point, or, when there are more than `limit`, its first point and
 /// then each column's lowest and highest point, both at the column's last time. The envelope
 /// the eye sees is the same, and a frame's cost stops growing with the drill's length (30 000
@@ -110,11 +118,8 @@ fn drawn_curve(points: &[[f64; 2]], limit: usize) -> Vec<[f64; 2]> {
     for (a, b) in columns(points.len(), limit) {
         let run = &points[a..b];
         let t = run[run.len() - 1][0];
-        let lowest = run.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
-        let highest = run.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
-        if lowest > highest {
-            continue; // every point NaN: nothing to draw
-        }
+        let ys = || run.iter().map(|p| p[1]);
+        let Some((lowest, highest)) = extremes(ys(), ys()) else { continue };
         out.push([t, lowest]);
         if highest != lowest {
             out.push([t, highest]);
@@ -134,12 +139,10 @@ fn drawn_band(times: &[f64], lo: &[f64], hi: &[f64], limit: usize) -> (Vec<f64>,
     }
     let (mut t, mut l, mut h) = (vec![times[0]], vec![lo[0]], vec![hi[0]]);
     for (a, b) in columns(n, limit) {
-        let lowest = lo[a..b].iter().copied().fold(f64::INFINITY, f64::min);
-        let highest = hi[a..b].iter().copied().fold(f64::NEG_INFINITY, f64::max);
         // (A band's lo is at most its hi where both are numbers.)
-        if lowest > highest {
+        let Some((lowest, highest)) = extremes(lo[a..b].iter().copied(), hi[a..b].iter().copied()) else {
             continue;
-        }
+        };
         t.push(times[b - 1]);
         l.push(lowest);
         h.push(highest);
