@@ -35,7 +35,7 @@ def kind_of(pid):
     return None
 
 
-def cpu_ticks(pid):
+def start_and_ticks(pid):
     """(start time, utime + stime) of the process, in clock ticks, or None once it is gone."""
     try:
         with open(f"/proc/{pid}/stat") as f:
@@ -60,7 +60,7 @@ def main():
             if not entry.isdigit():
                 continue
             pid = int(entry)
-            read = cpu_ticks(pid)
+            read = start_and_ticks(pid)
             if read is None:
                 continue
             start, ticks = read
